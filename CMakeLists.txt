@@ -45,6 +45,9 @@ if(GRANMPS_BUILD_TESTS)
   add_executable(granmps_tests ${GRANMPS_TESTS})
   target_link_libraries(granmps_tests PRIVATE granmps_lib GTest::gtest GTest::gtest_main
                         granmps_warnings)
+  # Tests of signals, restarts and exit codes drive the executable, as a user would.
+  target_compile_definitions(granmps_tests PRIVATE GRANMPS_EXE="$<TARGET_FILE:granmps>")
+  add_dependencies(granmps_tests granmps)
   gtest_discover_tests(granmps_tests DISCOVERY_TIMEOUT 60
                        PROPERTIES ENVIRONMENT "OMP_NUM_THREADS=1")
 endif()

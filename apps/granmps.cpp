@@ -5,6 +5,7 @@
 #include <cstdio>
 
 #include "cases/params.hpp"
+#include "io/checkpoint.hpp"
 #include "io/plot.hpp"
 #include "io/render.hpp"
 #include "solver/bench.hpp"
@@ -29,7 +30,9 @@ int main(int argc, char** argv) {
   app.require_subcommand(1);
   app.footer(
       "Exit codes: 0 success, 1 bad command line, 2 bad case file, 3 numerical failure (last "
-      "state written), 4 output could not be written.");
+      "state written), 4 output could not be written, 5 stopped by SIGINT/SIGTERM (checkpoint "
+      "written; continue "
+      "with run --restart RUN_DIR).");
 
   std::string case_file, out_dir, json_file, run_dir, field = "speed";
   std::vector<std::string> sets;
@@ -37,7 +40,12 @@ int main(int argc, char** argv) {
   bool quiet = false, force = false, quick = false;
 
   auto* run = app.add_subcommand("run", "run a case into a run directory");
-  run->add_option("case", case_file, "case file (TOML)")->required();
+  std::string restart_dir;
+  bool verbose = false;
+  run->add_option("case", case_file, "case file (TOML); not needed with --restart");
+  run->add_option("--restart", restart_dir,
+                  "continue the run in this directory from its checkpoint (bit-identical)");
+  run->add_flag("--verbose", verbose, "also a line per frame, checkpoint and retried step");
   run->add_option("--out", out_dir, "run directory (default runs/<case name>)");
   run->add_option("--set", sets, "override a case key: key=value (repeatable)");
   run->add_option("--threads", threads, "OpenMP threads (default: all)")
@@ -78,13 +86,27 @@ int main(int argc, char** argv) {
   try {
     if (*chk) return check(case_file, sets);
     if (*run) {
-      const CaseParams p = parse_case(case_file, sets);
       RunOptions opt;
       opt.out_dir = out_dir;
       opt.threads = threads;
       opt.quiet = quiet;
+      opt.verbose = verbose;
       opt.force = force;
-      run_case(p, opt);
+      if (!restart_dir.empty()) {
+        if (!case_file.empty() || !out_dir.empty() || force) {
+          fmt::print(stderr,
+                     "granmps: error: --restart RUN_DIR continues the case recorded there; give "
+                     "no CASE, --out or --force with it (change keys with --set)\n");
+          return exit_usage;
+        }
+        restart_run(restart_dir, sets, opt);
+        return exit_ok;
+      }
+      if (case_file.empty()) {
+        fmt::print(stderr, "granmps: error: run needs a CASE file (or --restart RUN_DIR)\n");
+        return exit_usage;
+      }
+      run_case(parse_case(case_file, sets), opt);
       return exit_ok;
     }
     if (*bench) return run_bench(threads, quick, json_file);
@@ -95,6 +117,12 @@ int main(int argc, char** argv) {
       return exit_ok;
     }
   } catch (const CaseError& e) {
+    fmt::print(stderr, "granmps: error: {}\n", e.what());
+    return exit_bad_case;
+  } catch (const RunInterrupted& e) {
+    fmt::print(stderr, "granmps: {}\n", e.what());
+    return exit_interrupted;
+  } catch (const CheckpointError& e) {
     fmt::print(stderr, "granmps: error: {}\n", e.what());
     return exit_bad_case;
   } catch (const StepFailure& e) {

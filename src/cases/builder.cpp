@@ -114,6 +114,9 @@ BuiltCase<D> build_case(const CaseParams& p, ParticleSet<D>& ps) {
   info.progress_interval = p.number("output.progress_interval");
   info.timeseries_every = static_cast<int>(p.integer("output.timeseries_every"));
   info.write_vtu = p.boolean("output.vtu");
+  info.checkpoint_wall_interval = p.number("output.checkpoint_wall_interval");
+  info.checkpoint_every = static_cast<long>(p.integer("output.checkpoint_every"));
+  info.max_retries = static_cast<int>(p.integer("numerics.max_retries"));
   const double l0 = p.number("numerics.spacing");
   info.spacing = l0;
 
@@ -151,6 +154,7 @@ BuiltCase<D> build_case(const CaseParams& p, ParticleSet<D>& ps) {
   s.re_laplacian = p.number("numerics.re_laplacian");
   s.neighbor_skin = p.number("numerics.neighbor_skin");
   s.courant = p.number("numerics.courant");
+  s.courant_limit = p.number("numerics.courant_limit");
   s.force_number = p.number("numerics.force_number");
   s.dt_max = p.number("numerics.dt_max");
   s.dt_initial = p.number("numerics.dt_initial");

@@ -20,8 +20,11 @@ struct CaseInfo {
   double progress_interval = 2.0;  // wall s
   int timeseries_every = 1;
   bool write_vtu = true;
-  double spacing = 0.0;   // m
-  double gravity = 9.81;  // |g|, m/s^2
+  double checkpoint_wall_interval = 60.0;  // wall s; 0: off
+  long checkpoint_every = 0;               // steps; 0: off
+  int max_retries = 4;                     // retries of a failed step, halving dt each time
+  double spacing = 0.0;                    // m
+  double gravity = 9.81;                   // |g|, m/s^2
   bool granular = false;
 
   // Column (or, for a tank case, its first block): x = 0 at the back wall, or on the axis of a

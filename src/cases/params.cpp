@@ -196,6 +196,10 @@ std::vector<KeySpec> make_keys() {
       integer("numerics.viscosity_max_iterations", 5000, 1, 1e7, "viscous solve iteration limit"));
   k.push_back(choice("numerics.preconditioner", "jacobi", {"jacobi", "ichol"},
                      "preconditioner of the conjugate gradients"));
+  k.push_back(num("numerics.courant_limit", "", 1.0, 0.0, 10.0,
+                  "a step whose u_max dt / l0 exceeds this fails (and is retried)", true));
+  k.push_back(integer("numerics.max_retries", 4, 0, 20,
+                      "retries of a failed step, each with half the previous dt"));
   k.push_back(integer("numerics.wall_layers", 2, 1, 4,
                       "layers of wall particles (in the PPE); dummy layers complete the "
                       "kernel radius"));
@@ -206,6 +210,10 @@ std::vector<KeySpec> make_keys() {
   k.push_back(
       num("output.progress_interval", "s", 2.0, 0.0, inf, "wall seconds between progress lines"));
   k.push_back(flag("output.vtu", true, "write VTU frames"));
+  k.push_back(num("output.checkpoint_wall_interval", "s", 60.0, 0.0, inf,
+                  "wall seconds between checkpoints; 0: none on a timer"));
+  k.push_back(integer("output.checkpoint_every", 0, 0, 1e9,
+                      "steps between checkpoints; 0: none by step count"));
   return k;
 }
 

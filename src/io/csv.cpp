@@ -1,27 +1,63 @@
 #include "io/csv.hpp"
 
 #include <iterator>
+#include <sstream>
 #include <stdexcept>
 #include <utility>
 
 #include <fmt/format.h>
 
+#include "io/atomic_file.hpp"
+
 namespace granmps {
 
-CsvWriter::CsvWriter(std::filesystem::path file, const std::vector<std::string>& header)
-    : file_(std::move(file)), out_(file_, std::ios::trunc), columns_(header.size()) {
-  if (!out_.is_open()) throw std::runtime_error("cannot open " + file_.string() + " for writing");
+namespace {
+
+std::string header_line(const std::filesystem::path& file, const std::vector<std::string>& header) {
   std::string line;
   for (std::size_t c = 0; c < header.size(); ++c) {
     if (header[c].find_first_of(",\"\r\n") != std::string::npos)
-      throw std::logic_error("CSV column name '" + header[c] + "' in " + file_.string() +
+      throw std::logic_error("CSV column name '" + header[c] + "' in " + file.string() +
                              " holds a comma, quote or line break");
     if (c > 0) line += ',';
     line += header[c];
   }
-  line += '\n';
-  out_ << line << std::flush;
+  return line + '\n';
+}
+
+}  // namespace
+
+CsvWriter::CsvWriter(std::filesystem::path file, const std::vector<std::string>& header)
+    : file_(std::move(file)), out_(file_, std::ios::trunc), columns_(header.size()) {
+  if (!out_.is_open()) throw std::runtime_error("cannot open " + file_.string() + " for writing");
+  out_ << header_line(file_, header) << std::flush;
   check_stream();
+}
+
+CsvWriter::CsvWriter(std::filesystem::path file, std::size_t columns)
+    : file_(std::move(file)), out_(file_, std::ios::app), columns_(columns) {
+  if (!out_.is_open()) throw std::runtime_error("cannot open " + file_.string() + " for writing");
+}
+
+CsvWriter CsvWriter::resume(std::filesystem::path file, const std::vector<std::string>& header,
+                            std::size_t keep_rows) {
+  std::ifstream in(file);
+  if (!in.is_open()) throw std::runtime_error("cannot open " + file.string() + " to continue it");
+  const std::string head = header_line(file, header);
+  std::string line, kept;
+  if (!std::getline(in, line) || line + '\n' != head)
+    throw std::runtime_error(file.string() +
+                             ": header differs from this run's; cannot continue it");
+  kept = head;
+  for (std::size_t r = 0; r < keep_rows; ++r) {
+    if (!std::getline(in, line) || in.eof())  // a row without its line break is incomplete
+      throw std::runtime_error(fmt::format(
+          "{}: holds fewer than the {} rows the checkpoint recorded", file.string(), keep_rows));
+    kept += line + '\n';
+  }
+  in.close();
+  write_text_atomically(file, kept);
+  return CsvWriter(std::move(file), header.size());
 }
 
 void CsvWriter::row(const std::vector<double>& values) {

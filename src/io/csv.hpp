@@ -15,11 +15,17 @@ class CsvWriter {
   // line break (they would shift the columns).
   CsvWriter(std::filesystem::path file, const std::vector<std::string>& header);
 
+  // Continues a file that this writer wrote before (a restarted run): keeps the header, which
+  // must equal header, and the first keep_rows rows, drops the rest, and appends from there.
+  static CsvWriter resume(std::filesystem::path file, const std::vector<std::string>& header,
+                          std::size_t keep_rows);
+
   // Writes one row in full round-trip precision and flushes it, so that a killed run leaves only
   // complete rows. Throws std::logic_error if values.size() differs from the header's.
   void row(const std::vector<double>& values);
 
  private:
+  CsvWriter(std::filesystem::path file, std::size_t columns);
   void check_stream() const;
 
   std::filesystem::path file_;

@@ -16,6 +16,11 @@ class PvdSeries {
   // std::runtime_error naming the file on I/O failure.
   void add(double time, const std::string& vtu_relative_name);
 
+  // The snapshots recorded so far, for a checkpoint; restore() sets them back (without writing).
+  std::vector<double> times() const;
+  std::vector<std::string> files() const;
+  void restore(const std::vector<double>& times, const std::vector<std::string>& files);
+
  private:
   struct Entry {
     double time;

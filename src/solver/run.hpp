@@ -3,6 +3,7 @@
 #pragma once
 #include <filesystem>
 #include <nlohmann/json.hpp>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -17,14 +18,32 @@ enum ExitCode : int {
   exit_bad_case = 2,   // case file malformed or inconsistent
   exit_numerical = 3,  // the simulation failed (state written for inspection)
   exit_io = 4,         // output could not be written
+  exit_interrupted = 5,  // stopped by SIGINT or SIGTERM; a checkpoint was written
+};
+
+// The run was stopped by SIGINT or SIGTERM after finishing its step; the checkpoint, frames,
+// time series and summary.json (status "interrupted") were written first.
+class RunInterrupted : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
 };
 
 struct RunOptions {
   std::filesystem::path out_dir;  // empty: runs/<case name>
   int threads = 0;                // 0: OpenMP default
   bool quiet = false;
-  bool force = false;  // overwrite an existing run directory
+  bool verbose = false;  // also a line per frame, checkpoint and retried step
+  bool force = false;    // overwrite an existing run directory
 };
+
+// The checkpoint of a run directory (written every N steps or T wall seconds, at a signal and at
+// the end), from which `granmps run --restart RUN_DIR` continues.
+std::filesystem::path checkpoint_file(const std::filesystem::path& run_dir);
+
+// Continues the run in run_dir from its checkpoint, with the case it recorded (plus overrides
+// such as a later end time). The result is bit-identical to an uninterrupted run.
+nlohmann::json restart_run(const std::filesystem::path& run_dir,
+                           const std::vector<std::string>& overrides, const RunOptions& options);
 
 // Runs the case; returns summary.json's content. Throws CaseError for bad input, StepFailure
 // (after writing the last state) for numerical failure, std::runtime_error for I/O.

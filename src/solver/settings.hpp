@@ -32,6 +32,7 @@ struct SolverSettings {
   double neighbor_skin = 0.5;  // in l0: list radius = largest re + skin, valid at r*
 
   double courant = 0.2;
+  double courant_limit = 1.0;  // a step with u_max dt / l0 above this fails
   double force_number = 0.025;          // dt <= force_number sqrt(l0/|g|)
   double dt_max = 1e-2, dt_min = 1e-9;  // s
   double dt_initial = 0.0;              // s; 0 = from the limits above

@@ -275,6 +275,7 @@ void Solver<D>::predict_velocity() {
   for (int a = 0; a < D; ++a) {
     for (std::size_t i = 0; i < n; ++i)
       if (row_of_[i] >= 0) sol_[row_of_[i]] = u[i][a];
+    check_finite_rhs(b[static_cast<std::size_t>(a)], "viscosity solve");
     const SolveStats st = viscous_.solve_prepared(
         b[static_cast<std::size_t>(a)], sol_, s_.viscosity_tolerance, s_.viscosity_max_iterations);
     stats_.viscosity_iterations += st.iterations;
@@ -475,6 +476,7 @@ void Solver<D>::solve_pressure() {
               (s_.source == PpeSource::mixed ? s_.compressibility * rho / (dt * dt) * p[i] : 0.0);
     sol_[r] = p[i];  // warm start from the last pressure
   }
+  check_finite_rhs(rhs_, "pressure Poisson solve");
   const SolveStats st =
       ppe_.solve(rhs_, sol_, s_.ppe_tolerance, s_.ppe_max_iterations, s_.preconditioner);
   stats_.ppe_iterations = st.iterations;
@@ -565,19 +567,63 @@ void Solver<D>::shift() {
 }
 
 template <int D>
+std::string Solver<D>::first_non_finite() const {
+  const auto& x = ps_.position();
+  const auto& kind = ps_.kind();
+  const auto& id = ps_.integer("id");
+  const std::size_t n = ps_.size();
+  // The lowest index, so that the message does not depend on the thread count.
+  const auto first_bad = [&](const auto& finite_at) {
+    std::size_t first = n;
+#pragma omp parallel for schedule(static) reduction(min : first)
+    for (std::size_t i = 0; i < n; ++i)
+      if (is_fluid(kind[i]) && !finite_at(i)) first = std::min(first, i);
+    return first;
+  };
+  const auto describe = [&](const std::string& field, std::size_t i) {
+    return fmt::format("{} of particle {} at {}", field, id[i], where(x[i]));
+  };
+  // Position and velocity first: they are where a NaN starts; derived fields follow them.
+  for (const auto& f : ps_.vectors()) {
+    const auto finite = [&](std::size_t k) {
+      for (int c = 0; c < D; ++c)
+        if (!std::isfinite(f.data[k][c])) return false;
+      return true;
+    };
+    if (const std::size_t i = first_bad(finite); i < n) return describe(f.name, i);
+  }
+  for (const auto& f : ps_.scalars())
+    if (const std::size_t i = first_bad([&](std::size_t k) { return std::isfinite(f.data[k]); });
+        i < n)
+      return describe(f.name, i);
+  return {};
+}
+
+template <int D>
+void Solver<D>::check_finite_rhs(const Eigen::VectorXd& b, const char* solve) const {
+  if (b.allFinite()) return;
+  const auto& id = ps_.integer("id");
+  std::size_t at = 0;
+  while (at < ps_.size() && !(row_of_[at] >= 0 && !std::isfinite(b[row_of_[at]]))) ++at;
+  const std::string cause = first_non_finite();
+  throw StepFailure(fmt::format(
+      "non-finite right-hand side of the {} at particle {} at {} at t = {:.6g} s{}", solve,
+      at < ps_.size() ? id[at] : -1, at < ps_.size() ? where(ps_.position()[at]) : "?", time_,
+      cause.empty() ? "" : "; first non-finite field: " + cause));
+}
+
+template <int D>
 void Solver<D>::check_state() const {
   const auto& x = ps_.position();
   const auto& u = ps_.velocity();
-  const auto& p = ps_.pressure();
   const auto& kind = ps_.kind();
   const auto& id = ps_.integer("id");
-  for (std::size_t i = 0; i < ps_.size(); ++i) {
+  const std::size_t n = ps_.size();
+  // Every registered field of every fluid particle must be finite.
+  if (const std::string bad = first_non_finite(); !bad.empty())
+    throw StepFailure(fmt::format("non-finite {} at t = {:.6g} s", bad, time_));
+  for (std::size_t i = 0; i < n; ++i) {
     if (!is_fluid(kind[i])) continue;
-    bool finite = std::isfinite(p[i]);
-    for (int k = 0; k < D; ++k) finite = finite && std::isfinite(x[i][k]) && std::isfinite(u[i][k]);
-    if (!finite)
-      throw StepFailure(fmt::format("non-finite state of particle {} at {} at t = {:.6g} s", id[i],
-                                    where(x[i]), time_));
     for (int k = 0; k < D; ++k) {
       if (s_.domain.periodic[k]) continue;
       if (x[i][k] < s_.domain.lo[k] || x[i][k] > s_.domain.hi[k])
@@ -585,6 +631,23 @@ void Solver<D>::check_state() const {
             fmt::format("particle {} left the domain at {} at t = {:.6g} s (speed {:.3g} m/s)",
                         id[i], where(x[i]), time_, norm(u[i])));
     }
+  }
+  // A particle that crossed more than courant_limit spacings in the step: the step was too long
+  // for the flow it produced.
+  std::size_t fastest = n;
+  double umax = -1.0;
+  for (std::size_t i = 0; i < n; ++i)
+    if (is_fluid(kind[i]) && norm(u[i]) > umax) {
+      umax = norm(u[i]);
+      fastest = i;
+    }
+  if (fastest < n) {
+    const double courant = umax * dt_ / s_.spacing;
+    if (courant > s_.courant_limit)
+      throw StepFailure(fmt::format(
+          "Courant number {:.3g} above its limit {:.3g} (numerics.courant_limit): particle {} at "
+          "{} moves at {:.3g} m/s with dt = {:.3g} s at t = {:.6g} s",
+          courant, s_.courant_limit, id[fastest], where(x[fastest]), umax, dt_, time_));
   }
 }
 
