@@ -17,6 +17,11 @@ find_package(CLI11 REQUIRED)
 find_package(tomlplusplus REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(CAIRO REQUIRED IMPORTED_TARGET cairo)
+# hypre (BoomerAMG, the algebraic multigrid preconditioner) and the MPI it is built on: Debian's
+# libhypre-dev ships no CMake or pkg-config file, so find its header and library directly.
+find_package(MPI REQUIRED COMPONENTS CXX)
+find_path(HYPRE_INCLUDE_DIR HYPRE.h PATH_SUFFIXES hypre REQUIRED)
+find_library(HYPRE_LIBRARY HYPRE REQUIRED)
 
 add_library(granmps_warnings INTERFACE)
 target_compile_options(granmps_warnings INTERFACE -Wall -Wextra -Wpedantic -Wshadow
@@ -31,7 +36,8 @@ target_include_directories(granmps_lib PUBLIC ${CMAKE_SOURCE_DIR}/src)
 target_link_libraries(granmps_lib
   PUBLIC OpenMP::OpenMP_CXX Eigen3::Eigen fmt::fmt nlohmann_json::nlohmann_json
          tomlplusplus::tomlplusplus PkgConfig::CAIRO
-  PRIVATE granmps_warnings)
+  PRIVATE granmps_warnings ${HYPRE_LIBRARY} MPI::MPI_CXX)
+target_include_directories(granmps_lib SYSTEM PRIVATE ${HYPRE_INCLUDE_DIR})
 target_compile_definitions(granmps_lib PUBLIC GRANMPS_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 
 add_executable(granmps apps/granmps.cpp)

@@ -58,7 +58,8 @@ int main(int argc, char** argv) {
   chk->add_option("case", case_file, "case file (TOML)")->required();
   chk->add_option("--set", sets, "override a case key: key=value (repeatable)");
 
-  auto* bench = app.add_subcommand("bench", "measure speed on the dam break at several sizes");
+  auto* bench = app.add_subcommand(
+      "bench", "measure speed: the two cases of cases/bench/ and a dam-break size sweep");
   bench->add_option("--json", json_file, "also write the records to this JSON file");
   bench->add_option("--threads", threads, "OpenMP threads (default: all)")
       ->check(CLI::PositiveNumber);
@@ -109,7 +110,7 @@ int main(int argc, char** argv) {
       run_case(parse_case(case_file, sets), opt);
       return exit_ok;
     }
-    if (*bench) return run_bench(threads, quick, json_file);
+    if (*bench) return run_bench(BenchOptions{threads, quick, json_file});
     if (*render) return render_run(run_dir, field, quiet);
     if (*plot) return plot_run(run_dir);
     if (*reference) {

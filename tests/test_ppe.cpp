@@ -113,7 +113,14 @@ TEST_P(Ppe, AssemblyMatchesTripletsAndIsSymmetric) {
   EXPECT_EQ((A - Eigen::SparseMatrix<double>(A.transpose())).norm(), 0.0);
 }
 
-TEST_P(Ppe, BothPreconditionersReachTheTolerance) {
+const char* name_of(Preconditioner pc) {
+  return pc == Preconditioner::jacobi ? "jacobi" : pc == Preconditioner::ichol ? "ichol" : "amg";
+}
+
+constexpr Preconditioner kAllPreconditioners[] = {Preconditioner::jacobi, Preconditioner::ichol,
+                                                  Preconditioner::amg};
+
+TEST_P(Ppe, EveryPreconditionerReachesTheTolerance) {
   Assembled a;
   assemble(a, 40, GetParam(), 1e-3, 12u);
   const Eigen::SparseMatrix<double>& A = a.reference;
@@ -125,10 +132,9 @@ TEST_P(Ppe, BothPreconditionersReachTheTolerance) {
   // Direct solve of an SPD system: residual at round-off (eps * cond(A) ~ 1e-12).
   ASSERT_LT(true_residual(A, b, exact), 1e-10);
 
-  int its[2] = {0, 0};
-  for (Preconditioner pc : {Preconditioner::jacobi, Preconditioner::ichol}) {
-    const bool ichol = pc == Preconditioner::ichol;
-    SCOPED_TRACE(ichol ? "ichol" : "jacobi");
+  int its[3] = {0, 0, 0};
+  for (Preconditioner pc : kAllPreconditioners) {
+    SCOPED_TRACE(name_of(pc));
     for (double tol : {1e-4, 1e-6, 1e-8, 1e-10}) {
       SCOPED_TRACE(::testing::Message() << "tolerance " << tol);
       Eigen::VectorXd x = Eigen::VectorXd::Zero(b.size());
@@ -137,12 +143,15 @@ TEST_P(Ppe, BothPreconditionersReachTheTolerance) {
       EXPECT_LE(st.residual, tol);
       EXPECT_GT(st.iterations, 1);  // a cold start on this system is not trivially solved
       EXPECT_LE(true_residual(A, b, x), kResidualFactor * tol);
-      if (tol == 1e-8) its[ichol ? 1 : 0] = st.iterations;
+      if (tol == 1e-8) its[static_cast<int>(pc)] = st.iterations;
     }
   }
-  // The incomplete Cholesky factor is a much better approximation of A than its diagonal; if it
-  // needed as many iterations, it would not be applied (or be applied wrongly).
+  // The incomplete Cholesky factor and a multigrid cycle are much better approximations of A
+  // than its diagonal; if they needed as many iterations, they would not be applied (or be
+  // applied wrongly).
+  std::printf("  iterations to 1e-8: jacobi %d, ichol %d, amg %d\n", its[0], its[1], its[2]);
   EXPECT_LT(its[1], its[0]);
+  EXPECT_LT(its[2], its[0]);
 }
 
 TEST_P(Ppe, WarmStartFromExactSolutionConvergesImmediately) {
@@ -151,7 +160,8 @@ TEST_P(Ppe, WarmStartFromExactSolutionConvergesImmediately) {
   const Eigen::VectorXd b = random_rhs(a.system.rows(), 4u);
   Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> ldlt(a.reference);
   const Eigen::VectorXd exact = ldlt.solve(b);
-  for (Preconditioner pc : {Preconditioner::jacobi, Preconditioner::ichol}) {
+  for (Preconditioner pc : kAllPreconditioners) {
+    SCOPED_TRACE(name_of(pc));
     Eigen::VectorXd x = exact;
     const SolveStats st = a.system.solve(b, x, 1e-8, 5000, pc);
     EXPECT_TRUE(st.converged);
@@ -166,7 +176,8 @@ TEST_P(Ppe, WarmStartFromExactSolutionConvergesImmediately) {
 TEST_P(Ppe, PreparedSolvesSeveralRightHandSides) {
   Assembled a;
   assemble(a, 30, GetParam(), 1e-3, 14u);
-  for (Preconditioner pc : {Preconditioner::jacobi, Preconditioner::ichol}) {
+  for (Preconditioner pc : kAllPreconditioners) {
+    SCOPED_TRACE(name_of(pc));
     a.system.prepare(pc);
     for (unsigned seed : {5u, 6u, 7u}) {
       const Eigen::VectorXd b = random_rhs(a.system.rows(), seed);

@@ -179,8 +179,14 @@ BuiltCase<D> build_case(const CaseParams& p, ParticleSet<D>& ps) {
   s.ppe_max_iterations = static_cast<int>(p.integer("numerics.ppe_max_iterations"));
   s.viscosity_tolerance = p.number("numerics.viscosity_tolerance");
   s.viscosity_max_iterations = static_cast<int>(p.integer("numerics.viscosity_max_iterations"));
-  s.preconditioner = p.string("numerics.preconditioner") == "ichol" ? Preconditioner::ichol
-                                                                    : Preconditioner::jacobi;
+  const auto preconditioner = [&](const char* key) {
+    const std::string& pc = p.string(key);
+    return pc == "ichol" ? Preconditioner::ichol
+           : pc == "amg" ? Preconditioner::amg
+                         : Preconditioner::jacobi;
+  };
+  s.preconditioner = preconditioner("numerics.preconditioner");
+  s.viscosity_preconditioner = preconditioner("numerics.viscosity_preconditioner");
   const int wall_layers = static_cast<int>(p.integer("numerics.wall_layers"));
   const double re_max = std::max({s.re_density, s.re_gradient, s.re_laplacian});
   const int layers = std::max(wall_layers, static_cast<int>(std::ceil(re_max - 1e-9)));

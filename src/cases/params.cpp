@@ -194,8 +194,11 @@ std::vector<KeySpec> make_keys() {
                   "relative residual of the viscous solves"));
   k.push_back(
       integer("numerics.viscosity_max_iterations", 5000, 1, 1e7, "viscous solve iteration limit"));
-  k.push_back(choice("numerics.preconditioner", "jacobi", {"jacobi", "ichol"},
-                     "preconditioner of the conjugate gradients"));
+  k.push_back(choice("numerics.preconditioner", "jacobi", {"jacobi", "ichol", "amg"},
+                     "preconditioner of the PPE's conjugate gradients: Jacobi, incomplete "
+                     "Cholesky (Eigen), or hypre's BoomerAMG algebraic multigrid"));
+  k.push_back(choice("numerics.viscosity_preconditioner", "jacobi", {"jacobi", "ichol", "amg"},
+                     "preconditioner of the implicit viscous solves"));
   k.push_back(num("numerics.courant_limit", "", 1.0, 0.0, 10.0,
                   "a step whose u_max dt / l0 exceeds this fails (and is retried)", true));
   k.push_back(integer("numerics.max_retries", 4, 0, 20,

@@ -1,6 +1,135 @@
 #include "physics/linear_system.hpp"
 
+#include <HYPRE.h>
+#include <HYPRE_krylov.h>
+#include <HYPRE_parcsr_ls.h>
+#include <mpi.h>
+
+#include <cstdlib>
+#include <numeric>
+#include <stdexcept>
+
 namespace granmps {
+
+namespace {
+
+// hypre needs MPI; a run on one machine is a single MPI process started without mpirun (an MPI
+// "singleton"). Initialised on first use, finalised at exit.
+void ensure_mpi() {
+  int initialised = 0;
+  MPI_Initialized(&initialised);
+  if (initialised) return;
+  int provided = 0;
+  MPI_Init_thread(nullptr, nullptr, MPI_THREAD_FUNNELED, &provided);
+  HYPRE_Init();
+  std::atexit([] {
+    int finalised = 0;
+    MPI_Finalized(&finalised);
+    if (!finalised) {
+      HYPRE_Finalize();
+      MPI_Finalize();
+    }
+  });
+}
+
+}  // namespace
+
+// Conjugate gradients preconditioned by one BoomerAMG V-cycle (HMIS coarsening, extended+i
+// interpolation, symmetric hybrid Gauss-Seidel smoothing: hypre's recommended set for 2D and 3D
+// Poisson-like problems; strength threshold 0.5, measured on the 20k dam break to need 9.4
+// iterations per PPE solve against 11.4 at 0.25, as the MPS stencil of ~29 neighbours is dense).
+// The hierarchy is built once per matrix (prepare) and reused for every right-hand side, as the
+// viscous prediction solves one system per velocity component.
+class AmgSolver {
+ public:
+  AmgSolver() { ensure_mpi(); }
+  ~AmgSolver() { release(); }
+  AmgSolver(const AmgSolver&) = delete;
+  AmgSolver& operator=(const AmgSolver&) = delete;
+
+  void setup(const SparseMatrix& A) {
+    release();
+    n_ = static_cast<int>(A.rows());
+    if (n_ == 0) return;
+    HYPRE_IJMatrixCreate(MPI_COMM_SELF, 0, n_ - 1, 0, n_ - 1, &A_);
+    HYPRE_IJMatrixSetObjectType(A_, HYPRE_PARCSR);
+    std::vector<int> sizes(static_cast<std::size_t>(n_));
+    rows_.resize(static_cast<std::size_t>(n_));
+    std::iota(rows_.begin(), rows_.end(), 0);
+    for (int r = 0; r < n_; ++r)
+      sizes[static_cast<std::size_t>(r)] = A.outerIndexPtr()[r + 1] - A.outerIndexPtr()[r];
+    HYPRE_IJMatrixSetRowSizes(A_, sizes.data());
+    HYPRE_IJMatrixInitialize(A_);
+    HYPRE_IJMatrixSetValues(A_, n_, sizes.data(), rows_.data(), A.innerIndexPtr(), A.valuePtr());
+    HYPRE_IJMatrixAssemble(A_);
+    HYPRE_IJMatrixGetObject(A_, reinterpret_cast<void**>(&parA_));
+    for (HYPRE_IJVector* v : {&b_, &x_}) {
+      HYPRE_IJVectorCreate(MPI_COMM_SELF, 0, n_ - 1, v);
+      HYPRE_IJVectorSetObjectType(*v, HYPRE_PARCSR);
+      HYPRE_IJVectorInitialize(*v);
+      HYPRE_IJVectorAssemble(*v);
+    }
+    HYPRE_IJVectorGetObject(b_, reinterpret_cast<void**>(&parb_));
+    HYPRE_IJVectorGetObject(x_, reinterpret_cast<void**>(&parx_));
+    HYPRE_ParCSRPCGCreate(MPI_COMM_SELF, &pcg_);
+    HYPRE_PCGSetTwoNorm(pcg_, 1);  // |r| / |b|, the criterion of the Eigen solvers
+    HYPRE_BoomerAMGCreate(&amg_);
+    HYPRE_BoomerAMGSetMaxIter(amg_, 1);
+    HYPRE_BoomerAMGSetTol(amg_, 0.0);
+    HYPRE_BoomerAMGSetCoarsenType(amg_, 10);
+    HYPRE_BoomerAMGSetInterpType(amg_, 6);
+    HYPRE_BoomerAMGSetPMaxElmts(amg_, 4);
+    HYPRE_BoomerAMGSetRelaxType(amg_, 6);
+    HYPRE_BoomerAMGSetStrongThreshold(amg_, 0.5);
+    HYPRE_BoomerAMGSetAggNumLevels(amg_, 1);
+    HYPRE_PCGSetPrecond(pcg_, reinterpret_cast<HYPRE_PtrToSolverFcn>(HYPRE_BoomerAMGSolve),
+                        reinterpret_cast<HYPRE_PtrToSolverFcn>(HYPRE_BoomerAMGSetup), amg_);
+    HYPRE_ParCSRPCGSetup(pcg_, parA_, parb_, parx_);
+  }
+
+  SolveStats solve(const Eigen::VectorXd& b, Eigen::VectorXd& x, double tolerance, int max_iter) {
+    SolveStats st;
+    if (n_ == 0) return st;
+    HYPRE_IJVectorSetValues(b_, n_, rows_.data(), b.data());
+    HYPRE_IJVectorSetValues(x_, n_, rows_.data(), x.data());
+    HYPRE_PCGSetTol(pcg_, tolerance);
+    HYPRE_PCGSetMaxIter(pcg_, max_iter);
+    HYPRE_ClearAllErrors();
+    HYPRE_ParCSRPCGSolve(pcg_, parA_, parb_, parx_);
+    HYPRE_IJVectorGetValues(x_, n_, rows_.data(), x.data());
+    HYPRE_Int iterations = 0;
+    HYPRE_Real residual = 0.0;
+    HYPRE_PCGGetNumIterations(pcg_, &iterations);
+    HYPRE_PCGGetFinalRelativeResidualNorm(pcg_, &residual);
+    st.iterations = iterations;
+    st.residual = residual;
+    st.converged = residual <= tolerance;
+    return st;
+  }
+
+ private:
+  void release() {
+    if (pcg_) HYPRE_ParCSRPCGDestroy(pcg_);
+    if (amg_) HYPRE_BoomerAMGDestroy(amg_);
+    if (A_) HYPRE_IJMatrixDestroy(A_);
+    if (b_) HYPRE_IJVectorDestroy(b_);
+    if (x_) HYPRE_IJVectorDestroy(x_);
+    pcg_ = amg_ = nullptr;
+    A_ = nullptr;
+    b_ = x_ = nullptr;
+  }
+
+  int n_ = 0;
+  std::vector<int> rows_;
+  HYPRE_IJMatrix A_ = nullptr;
+  HYPRE_ParCSRMatrix parA_ = nullptr;
+  HYPRE_IJVector b_ = nullptr, x_ = nullptr;
+  HYPRE_ParVector parb_ = nullptr, parx_ = nullptr;
+  HYPRE_Solver pcg_ = nullptr, amg_ = nullptr;
+};
+
+SpdSystem::SpdSystem() = default;
+SpdSystem::~SpdSystem() = default;
 
 void SpdSystem::set_row_sizes(const std::vector<int>& sizes) {
   const int n = static_cast<int>(sizes.size());
@@ -16,10 +145,14 @@ void SpdSystem::set_row_sizes(const std::vector<int>& sizes) {
 
 void SpdSystem::prepare(Preconditioner pc) {
   prepared_ = pc;
-  if (pc == Preconditioner::jacobi)
+  if (pc == Preconditioner::jacobi) {
     cg_jacobi_.compute(A_);
-  else
+  } else if (pc == Preconditioner::ichol) {
     cg_ichol_.compute(A_);
+  } else {
+    if (!amg_) amg_ = std::make_unique<AmgSolver>();
+    amg_->setup(A_);
+  }
 }
 
 SolveStats SpdSystem::solve_prepared(const Eigen::VectorXd& b, Eigen::VectorXd& x, double tolerance,
@@ -40,8 +173,10 @@ SolveStats SpdSystem::solve_prepared(const Eigen::VectorXd& b, Eigen::VectorXd& 
   };
   if (prepared_ == Preconditioner::jacobi)
     run(cg_jacobi_);
-  else
+  else if (prepared_ == Preconditioner::ichol)
     run(cg_ichol_);
+  else
+    st = amg_->solve(b, x, tolerance, max_iter);
   return st;
 }
 

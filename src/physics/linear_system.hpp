@@ -3,6 +3,7 @@
 #pragma once
 #include <Eigen/IterativeLinearSolvers>
 #include <Eigen/SparseCore>
+#include <memory>
 #include <vector>
 
 #include "solver/settings.hpp"
@@ -20,8 +21,15 @@ struct SolveStats {
 // Rows of an SPD matrix over the unknowns of a step. Row r's entries are appended by the caller in
 // ascending column order through row_begin / add / row_end, or filled in parallel after
 // set_row_sizes.
+class AmgSolver;  // hypre BoomerAMG as the preconditioner of hypre's PCG (linear_system.cpp)
+
 class SpdSystem {
  public:
+  SpdSystem();
+  ~SpdSystem();
+  SpdSystem(const SpdSystem&) = delete;
+  SpdSystem& operator=(const SpdSystem&) = delete;
+
   // Allocates the rows with the given number of stored entries each (diagonal included).
   void set_row_sizes(const std::vector<int>& sizes);
   int* columns(int row) { return A_.innerIndexPtr() + A_.outerIndexPtr()[row]; }
@@ -46,6 +54,7 @@ class SpdSystem {
   Eigen::ConjugateGradient<SparseMatrix, Eigen::Lower | Eigen::Upper,
                            Eigen::IncompleteCholesky<double, Eigen::Lower | Eigen::Upper>>
       cg_ichol_;
+  std::unique_ptr<AmgSolver> amg_;
 };
 
 }  // namespace granmps

@@ -2,83 +2,235 @@
 
 #include <fmt/format.h>
 #include <omp.h>
+#include <spawn.h>
+#include <sys/resource.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <sstream>
+#include <stdexcept>
 
-#include "cases/params.hpp"
 #include "io/atomic_file.hpp"
-#include "solver/run.hpp"
+#include "solver/solver.hpp"
+
+extern char** environ;
 
 namespace granmps {
 
 namespace {
 
-// A Martin & Moyce dam break (column a wide, 2a high, tank 5a long) with about n_target fluid
-// particles, run for a short simulated time.
-std::string dambreak_case(double fluid_particles, double end_time) {
-  const double a = 0.1;                                                // m
-  const double l0 = a / std::round(std::sqrt(fluid_particles / 2.0));  // 2 a^2 / l0^2 particles
-  return fmt::format(R"(
-[case]
-type = "tank"
-name = "bench_dambreak"
-end_time = {}
-[tank]
-length = {}
-height = {}
-[[block]]
-x = [0.0, {}]
-y = [0.0, {}]
-[numerics]
-spacing = {}
-[output]
-vtu = false
-progress_interval = 1e9
-)",
-                     end_time, 5 * a, 2.4 * a, a, 2 * a, l0);
+namespace fs = std::filesystem;
+
+struct BenchRun {
+  std::string label;  // what the record is: bench case, or sweep size
+  fs::path case_file;
+  std::vector<std::string> sets;
+  int threads = 0;
+  std::string preconditioner = "jacobi";
+};
+
+std::string slurp(const fs::path& file) {
+  std::ifstream in(file);
+  std::ostringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+// Runs one case in a child `granmps run` and returns its record: the summary's speed figures, the
+// phase shares and the child's peak resident memory.
+nlohmann::json run_one(const BenchRun& b, const fs::path& dir) {
+  const fs::path out = dir / b.label;
+  std::vector<std::string> args = {fs::read_symlink("/proc/self/exe").string(),
+                                   "run",
+                                   b.case_file.string(),
+                                   "--out",
+                                   out.string(),
+                                   "--force",
+                                   "--quiet",
+                                   "--set",
+                                   "numerics.preconditioner=\"" + b.preconditioner + "\""};
+  if (b.threads > 0) {
+    args.push_back("--threads");
+    args.push_back(std::to_string(b.threads));
+  }
+  for (const auto& s : b.sets) {
+    args.push_back("--set");
+    args.push_back(s);
+  }
+  std::vector<char*> argv;
+  for (auto& a : args) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  pid_t pid = 0;
+  if (posix_spawn(&pid, argv[0], nullptr, nullptr, argv.data(), environ) != 0)
+    throw std::runtime_error("bench: cannot start " + args[0]);
+  int status = 0;
+  struct rusage usage {};
+  wait4(pid, &status, 0, &usage);
+  if (!WIFEXITED(status) || WEXITSTATUS(status) != 0)
+    throw std::runtime_error(
+        fmt::format("bench: the run {} failed (status {}); see {}", b.label, status, out.string()));
+  const nlohmann::json s = nlohmann::json::parse(slurp(out / "summary.json"));
+  nlohmann::json r;
+  r["case"] = b.label;
+  r["case_file"] = b.case_file.string();
+  r["preconditioner"] = b.preconditioner;
+  for (const char* k :
+       {"particles", "fluid_particles", "threads", "steps", "simulated_seconds",
+        "loop_wall_seconds", "particle_steps_per_second", "wall_seconds_per_simulated_second",
+        "ppe_iterations_per_step", "viscosity_iterations_per_step"})
+    r[k] = s[k];
+  const double loop = s["loop_wall_seconds"].get<double>();
+  nlohmann::json shares;
+  for (const auto& [phase, seconds] : s["phase_wall_seconds"].items())
+    shares[phase] = loop > 0.0 ? seconds.get<double>() / loop : 0.0;
+  r["phase_share_of_wall"] = shares;
+  const double steps = std::max(1.0, s["steps"].get<double>());
+  r["ppe_solve_seconds_per_step"] = s["phase_wall_seconds"]["ppe_solve"].get<double>() / steps;
+  r["peak_memory_bytes"] = static_cast<double>(usage.ru_maxrss) * 1024.0;  // ru_maxrss is in KiB
+  r["peak_memory_bytes_per_particle"] =
+      static_cast<double>(usage.ru_maxrss) * 1024.0 / s["particles"].get<double>();
+  fs::remove_all(out);
+  return r;
+}
+
+// Least-squares slope of log y against log x.
+double log_log_slope(const std::vector<double>& x, const std::vector<double>& y) {
+  const std::size_t n = x.size();
+  if (n < 2) return std::nan("");
+  double sx = 0, sy = 0, sxx = 0, sxy = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    const double lx = std::log(x[i]), ly = std::log(y[i]);
+    sx += lx;
+    sy += ly;
+    sxx += lx * lx;
+    sxy += lx * ly;
+  }
+  return (n * sxy - sx * sy) / (n * sxx - sx * sx);
+}
+
+void print_row(const nlohmann::json& r) {
+  const auto& sh = r["phase_share_of_wall"];
+  const auto pct = [&](const char* k) { return 100.0 * sh.value(k, 0.0); };
+  fmt::print(
+      "{:<22} {:>6} {:>9} {:>3} {:>6} {:>9.3g} {:>9.3g} {:>7.1f} {:>6.1f} {:>7.3g} {:>6.0f}  "
+      "{:>4.0f} {:>4.0f} {:>4.0f} {:>4.0f} {:>4.0f} {:>4.0f} {:>4.0f}\n",
+      r["case"].get<std::string>(), r["preconditioner"].get<std::string>(),
+      r["particles"].get<long>(), r["threads"].get<int>(), r["steps"].get<double>(),
+      r["particle_steps_per_second"].get<double>(),
+      r["wall_seconds_per_simulated_second"].get<double>(),
+      r["ppe_iterations_per_step"].get<double>(), r["viscosity_iterations_per_step"].get<double>(),
+      r["loop_wall_seconds"].get<double>(), r["peak_memory_bytes_per_particle"].get<double>(),
+      pct("neighbors"), pct("rheology"), pct("viscosity"), pct("ppe_assembly"), pct("ppe_solve"),
+      pct("correction"), pct("output"));
+  std::fflush(stdout);
 }
 
 }  // namespace
 
-int run_bench(int threads, bool quick, const std::string& json_file) {
-  if (threads > 0) omp_set_num_threads(threads);
-  struct Size {
-    double particles, end_time;
-  };
-  std::vector<Size> sizes =
-      quick ? std::vector<Size>{{5e3, 0.02}} : std::vector<Size>{{5e3, 0.1}, {5e4, 0.03}};
-  nlohmann::json records = nlohmann::json::array();
-  fmt::print("{:>10} {:>8} {:>7} {:>14} {:>10} {:>14}\n", "particles", "threads", "steps",
-             "particle-st/s", "PPE it/st", "wall s/sim s");
-  const auto dir =
-      std::filesystem::temp_directory_path() / fmt::format("granmps_bench_{}", ::getpid());
-  for (const auto& s : sizes) {
-    const CaseParams p = parse_case_text(dambreak_case(s.particles, s.end_time), "bench_dambreak");
-    RunOptions opt;
-    opt.out_dir = dir;
-    opt.quiet = true;
-    opt.force = true;
-    const nlohmann::json r = run_case(p, opt);
-    nlohmann::json rec;
-    rec["case"] = "dambreak";
-    rec["particles"] = r["particles"];
-    rec["fluid_particles"] = r["fluid_particles"];
-    rec["threads"] = r["threads"];
-    rec["steps"] = r["steps"];
-    rec["simulated_seconds"] = r["simulated_seconds"];
-    rec["particle_steps_per_second"] = r["particle_steps_per_second"];
-    rec["ppe_iterations_per_step"] = r["ppe_iterations_per_step"];
-    rec["wall_seconds_per_simulated_second"] = r["wall_seconds_per_simulated_second"];
-    records.push_back(rec);
-    fmt::print("{:>10} {:>8} {:>7} {:>14.4g} {:>10.1f} {:>14.4g}\n", r["particles"].get<long>(),
-               r["threads"].get<int>(), r["steps"].get<long>(),
-               r["particle_steps_per_second"].get<double>(),
-               r["ppe_iterations_per_step"].get<double>(),
-               r["wall_seconds_per_simulated_second"].get<double>());
+int run_bench(const BenchOptions& opt) {
+  const fs::path cases = fs::path(GRANMPS_SOURCE_DIR) / "cases" / "bench";
+  const fs::path dambreak = cases / "dambreak_21k.toml";
+  const fs::path column = cases / "column_5k.toml";
+  const int threads = opt.threads > 0 ? opt.threads : omp_get_num_procs();
+  std::vector<BenchRun> runs;
+  // The peers' problems at their own simulated times (the quick bench: a tenth of it).
+  runs.push_back(
+      {"dambreak_21k", dambreak,
+       opt.quick ? std::vector<std::string>{"case.end_time=0.2"} : std::vector<std::string>{},
+       threads});
+  runs.push_back(
+      {"column_5k", column,
+       opt.quick ? std::vector<std::string>{"case.end_time=0.08"} : std::vector<std::string>{},
+       threads});
+  // l0 = 1/k m with k = round(sqrt(N/2)): N = 2 k^2 water particles, and the tank and the column
+  // are whole numbers of spacings.
+  const auto spacing_for = [](double n) { return 1.0 / std::round(std::sqrt(n / 2.0)); };
+  // The size sweep: the same dam break (1 m x 2 m of water) at N = 2 m^2 / l0^2 particles, for a
+  // fixed number of steps from rest (dt is then the force-number limit 0.025 sqrt(l0/g)), without
+  // frames. Both preconditioners, to choose by measurement.
+  const std::vector<double> sizes =
+      opt.quick ? std::vector<double>{1e3, 1e4} : std::vector<double>{1e3, 1e4, 1e5, 1e6};
+  for (const std::string pc : {"jacobi", "amg"}) {
+    for (double n : sizes) {
+      const double l0 = spacing_for(n);
+      const int steps = n >= 1e6 ? 5 : 20;
+      const double end = steps * 0.025 * std::sqrt(l0 / 9.81);
+      runs.push_back(
+          {fmt::format("dambreak_N{:.0e}", n),
+           dambreak,
+           {fmt::format("numerics.spacing={:.17g}", l0), fmt::format("case.end_time={:.6g}", end),
+            fmt::format("output.interval={:.6g}", end), "output.vtu=false",
+            "output.checkpoint_wall_interval=0"},
+           threads,
+           pc});
+    }
   }
-  std::filesystem::remove_all(dir);
-  if (!json_file.empty()) write_text_atomically(json_file, records.dump(2) + "\n");
+  // The thread speed-up at about 1e5 particles.
+  const double n_speedup = opt.quick ? 1e4 : 1e5;
+  for (int t : {1, 2}) {
+    const double l0 = spacing_for(n_speedup);
+    const double end = 20 * 0.025 * std::sqrt(l0 / 9.81);
+    runs.push_back(
+        {fmt::format("speedup_N{:.0e}_t{}", n_speedup, t),
+         dambreak,
+         {fmt::format("numerics.spacing={:.17g}", l0), fmt::format("case.end_time={:.6g}", end),
+          fmt::format("output.interval={:.6g}", end), "output.vtu=false",
+          "output.checkpoint_wall_interval=0"},
+         t});
+  }
+
+  const fs::path dir = fs::temp_directory_path() / fmt::format("granmps_bench_{}", ::getpid());
+  fs::create_directories(dir);
+  fmt::print(
+      "{:<22} {:>6} {:>9} {:>3} {:>6} {:>9} {:>9} {:>7} {:>6} {:>7} {:>6}  {:>4} {:>4} {:>4} "
+      "{:>4} {:>4} {:>4} {:>4}\n",
+      "case", "precon", "particles", "thr", "steps", "p-steps/s", "wall/sim", "PPE it", "visc it",
+      "wall s", "B/part", "nb%", "rh%", "vis%", "asm%", "ppe%", "cor%", "out%");
+  nlohmann::json records = nlohmann::json::array();
+  for (const auto& b : runs) {
+    records.push_back(run_one(b, dir));
+    print_row(records.back());
+  }
+  fs::remove_all(dir);
+
+  nlohmann::json derived;
+  double t1 = 0, t2 = 0;
+  for (const auto& r : records) {
+    const std::string c = r["case"];
+    if (c.rfind("speedup_", 0) == 0)
+      (r["threads"].get<int>() == 1 ? t1 : t2) = r["loop_wall_seconds"].get<double>();
+  }
+  derived["speedup_1_to_2_threads"] = t2 > 0 ? t1 / t2 : 0.0;
+  derived["speedup_particles"] = n_speedup;
+  for (const std::string pc : {"jacobi", "amg"}) {
+    std::vector<double> n, t;
+    for (const auto& r : records)
+      if (r["case"].get<std::string>().rfind("dambreak_N", 0) == 0 && r["preconditioner"] == pc) {
+        n.push_back(r["particles"].get<double>());
+        t.push_back(r["ppe_solve_seconds_per_step"].get<double>());
+      }
+    derived["ppe_solve_time_exponent_" + pc] = log_log_slope(n, t);
+  }
+  fmt::print("\nspeed-up from 1 to 2 threads at N = {:.0e}: {:.2f}x\n", n_speedup,
+             derived["speedup_1_to_2_threads"].get<double>());
+  fmt::print("PPE solve time per step ~ N^p over the sweep: p = {:.2f} (Jacobi), {:.2f} (AMG)\n",
+             derived["ppe_solve_time_exponent_jacobi"].get<double>(),
+             derived["ppe_solve_time_exponent_amg"].get<double>());
+  fmt::print(
+      "Columns: p-steps/s = particle-steps per second; wall/sim = wall s per simulated s; PPE it "
+      "and visc it per step; B/part = peak resident memory per particle (bytes); the last seven: "
+      "share of the loop's wall time in neighbours, rheology, viscosity solve, PPE assembly, PPE "
+      "solve, correction and output (%).\n");
+  if (!opt.json_file.empty()) {
+    nlohmann::json j;
+    j["records"] = records;
+    j["derived"] = derived;
+    write_text_atomically(opt.json_file, j.dump(2) + "\n");
+  }
   return 0;
 }
 

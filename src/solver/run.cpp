@@ -90,6 +90,9 @@ struct LoopState {
   double loop_seconds = 0.0;  // of the time loop, before this invocation
   long frame = 0, next_profile = 0, series_rows = 0;
   std::vector<double> t_hist, ke_hist;  // every step, for the stop time
+  // Wall s per solver phase, then output (frames, series, profiles, checkpoints) and the
+  // per-step backup of the state for retries.
+  std::vector<double> phase_seconds = std::vector<double>(phase_count + 2, 0.0);
 
   void store(Checkpoint& c) const {
     c.reals["run/counters"] = {steps, ppe_iterations, viscosity_iterations, retried_steps};
@@ -101,6 +104,7 @@ struct LoopState {
     c.ints["run/series_rows"] = {static_cast<std::int32_t>(series_rows)};
     c.reals["run/t_hist"] = t_hist;
     c.reals["run/ke_hist"] = ke_hist;
+    c.reals["run/phase_seconds"] = phase_seconds;
   }
   void load(const Checkpoint& c) {
     const auto& k = c.real_block("run/counters");
@@ -117,6 +121,9 @@ struct LoopState {
     series_rows = c.integer("run/series_rows");
     t_hist = c.real_block("run/t_hist");
     ke_hist = c.real_block("run/ke_hist");
+    phase_seconds = c.real_block("run/phase_seconds");
+    if (phase_seconds.size() != phase_count + 2)
+      throw CheckpointError(c.source.string() + ": malformed phase timings");
   }
 };
 
@@ -335,12 +342,16 @@ nlohmann::json run(const CaseParams& params, const RunOptions& opt, const fs::pa
     // A step that fails (a solve that does not converge, a non-finite value, a particle leaving
     // the domain, a Courant number above its limit) is taken again from the last good state with
     // half the dt, at most max_retries times.
+    const auto backup0 = Clock::now();
     store_particles(ps, before_step);
+    st.phase_seconds[phase_count + 1] += seconds_since(backup0);
     const double t_before = solver.time();
     for (int attempt = 0;; ++attempt) {
       solver.set_dt(dt);
       try {
         solver.step();
+        for (int ph = 0; ph < phase_count; ++ph)
+          st.phase_seconds[static_cast<std::size_t>(ph)] += solver.last_stats().phase_seconds[ph];
         break;
       } catch (const StepFailure& e) {
         load_particles(before_step, ps);
@@ -366,6 +377,7 @@ nlohmann::json run(const CaseParams& params, const RunOptions& opt, const fs::pa
     fm = measure_flow(ps, info, density);
     st.t_hist.push_back(solver.time());
     st.ke_hist.push_back(fm.kinetic_energy);
+    const auto output0 = Clock::now();
     if (static_cast<long>(st.steps) % info.timeseries_every == 0) record(dt);
     if (static_cast<std::size_t>(st.next_profile) < info.profile_times.size() &&
         solver.time() >= info.profile_times[static_cast<std::size_t>(st.next_profile)] - 1e-12) {
@@ -380,6 +392,7 @@ nlohmann::json run(const CaseParams& params, const RunOptions& opt, const fs::pa
         (info.checkpoint_wall_interval > 0.0 &&
          seconds_since(last_checkpoint) >= info.checkpoint_wall_interval))
       save_checkpoint();
+    st.phase_seconds[phase_count] += seconds_since(output0);
     if (stop_signal.load() != 0) break;
     const double el = seconds_since(loop0);
     const double frac = solver.time() / info.end_time;
@@ -415,6 +428,12 @@ nlohmann::json run(const CaseParams& params, const RunOptions& opt, const fs::pa
   j["wall_seconds_per_simulated_second"] = solver.time() > 0 ? loop_seconds / solver.time() : 0.0;
   j["ppe_iterations_per_step"] = st.steps > 0 ? st.ppe_iterations / st.steps : 0.0;
   j["viscosity_iterations_per_step"] = st.steps > 0 ? st.viscosity_iterations / st.steps : 0.0;
+  nlohmann::json phases;
+  for (int ph = 0; ph < phase_count; ++ph)
+    phases[phase_names[ph]] = st.phase_seconds[static_cast<std::size_t>(ph)];
+  phases["output"] = st.phase_seconds[phase_count];
+  phases["step_backup"] = st.phase_seconds[phase_count + 1];
+  j["phase_wall_seconds"] = phases;
   j["front_m"] = fm.front;
   j["height_m"] = fm.height;
   j["kinetic_energy"] = fm.kinetic_energy;

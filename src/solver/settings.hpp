@@ -11,7 +11,7 @@ namespace granmps {
 
 enum class ViscosityScheme { implicit, explicit_ };
 enum class PpeSource { mixed, pnd };
-enum class Preconditioner { jacobi, ichol };
+enum class Preconditioner { jacobi, ichol, amg };
 enum class WallFriction { no_slip, coulomb };
 
 // A wall group moves with a prescribed velocity between start and stop times (a lifted gate).
@@ -32,7 +32,7 @@ struct SolverSettings {
   double neighbor_skin = 0.5;  // in l0: list radius = largest re + skin, valid at r*
 
   double courant = 0.2;
-  double courant_limit = 1.0;  // a step with u_max dt / l0 above this fails
+  double courant_limit = 1.0;           // a step with u_max dt / l0 above this fails
   double force_number = 0.025;          // dt <= force_number sqrt(l0/|g|)
   double dt_max = 1e-2, dt_min = 1e-9;  // s
   double dt_initial = 0.0;              // s; 0 = from the limits above
@@ -59,7 +59,8 @@ struct SolverSettings {
   int ppe_max_iterations = 2000;
   double viscosity_tolerance = 1e-8;
   int viscosity_max_iterations = 2000;
-  Preconditioner preconditioner = Preconditioner::jacobi;
+  Preconditioner preconditioner = Preconditioner::jacobi;            // of the PPE
+  Preconditioner viscosity_preconditioner = Preconditioner::jacobi;  // of the viscous solves
 
   WallFriction wall_friction = WallFriction::no_slip;
   double wall_friction_coefficient = 0.0;  // mu_w (Coulomb), on the group-0 walls

@@ -10,6 +10,12 @@
 namespace granmps {
 
 namespace {
+double seconds_since(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+}  // namespace
+
+namespace {
 
 template <int D>
 std::string where(const Vec<D>& x) {
@@ -75,18 +81,21 @@ double Solver<D>::stable_dt() const {
 template <int D>
 void Solver<D>::step() {
   stats_ = StepStats{};
-  move_walls();        // prescribed wall velocity for this step
-  build_neighbors();   // 1. neighbour lists at r^n
-  update_rheology();   // 2. |gamma|, p+, I, mu, eta from u^n
-  predict_velocity();  // 3. viscosity and gravity: u*
-  advect_predicted();  // 4. r* = r^n + dt u*
-  if (s_.collision) collide();
-  detect_free_surface();           // 5. n* and surface flags
-  solve_pressure();                // 6. pressure Poisson equation
-  correct();                       // 7. u^{n+1}, r^{n+1}
-  if (s_.shifting > 0.0) shift();  // particle shifting: keeps the distribution regular
+  move_walls();                                         // prescribed wall velocity for this step
+  timed(phase_neighbors, [&] { build_neighbors(); });   // 1. neighbour lists at r^n
+  timed(phase_rheology, [&] { update_rheology(); });    // 2. |gamma|, p+, I, mu, eta from u^n
+  timed(phase_viscosity, [&] { predict_velocity(); });  // 3. viscosity and gravity: u*
+  timed(phase_advection, [&] {
+    advect_predicted();  // 4. r* = r^n + dt u*
+    if (s_.collision) collide();
+  });
+  timed(phase_free_surface, [&] { detect_free_surface(); });  // 5. n* and surface flags
+  solve_pressure();  // 6. pressure Poisson equation (times its assembly and solve itself)
+  timed(phase_correction, [&] { correct(); });  // 7. u^{n+1}, r^{n+1}
+  if (s_.shifting > 0.0)
+    timed(phase_advection, [&] { shift(); });  // particle shifting: keeps the distribution regular
   time_ += dt_;
-  check_state();
+  timed(phase_correction, [&] { check_state(); });
   dt_ = stable_dt();  // 8. next dt
 }
 
@@ -270,7 +279,7 @@ void Solver<D>::predict_velocity() {
     place_diagonal(col, val, k);
     for (int a = 0; a < D; ++a) b[static_cast<std::size_t>(a)][r] = rhs[a];
   }
-  viscous_.prepare(s_.preconditioner);
+  viscous_.prepare(s_.viscosity_preconditioner);
   sol_.resize(rows);
   for (int a = 0; a < D; ++a) {
     for (std::size_t i = 0; i < n; ++i)
@@ -349,6 +358,7 @@ void Solver<D>::detect_free_surface() {
 
 template <int D>
 void Solver<D>::solve_pressure() {
+  const auto assembly_start = std::chrono::steady_clock::now();
   const Neighborhood<D> nb{neighbors_, ps_.position()};
   const auto& kind = ps_.kind();
   auto& p = ps_.pressure();
@@ -477,8 +487,11 @@ void Solver<D>::solve_pressure() {
     sol_[r] = p[i];  // warm start from the last pressure
   }
   check_finite_rhs(rhs_, "pressure Poisson solve");
-  const SolveStats st =
-      ppe_.solve(rhs_, sol_, s_.ppe_tolerance, s_.ppe_max_iterations, s_.preconditioner);
+  stats_.phase_seconds[phase_ppe_assembly] += seconds_since(assembly_start);
+  SolveStats st;
+  timed(phase_ppe_solve, [&] {
+    st = ppe_.solve(rhs_, sol_, s_.ppe_tolerance, s_.ppe_max_iterations, s_.preconditioner);
+  });
   stats_.ppe_iterations = st.iterations;
   stats_.ppe_residual = st.residual;
   if (!st.converged)

@@ -1,6 +1,8 @@
 // The time loop of METHOD.md section 3: a semi-implicit projection step for a Newtonian or a
 // granular (mu(I)) material with walls and a free surface.
 #pragma once
+#include <array>
+#include <chrono>
 #include <memory>
 #include <stdexcept>
 #include <string>
@@ -23,6 +25,22 @@ class StepFailure : public std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
+// Phases of a step whose wall time is measured (the benchmark reports their shares).
+enum Phase : int {
+  phase_neighbors,
+  phase_rheology,
+  phase_viscosity,  // assembly and solves of the implicit viscous prediction
+  phase_advection,  // r*, collisions, shifting
+  phase_free_surface,
+  phase_ppe_assembly,
+  phase_ppe_solve,
+  phase_correction,  // u^{n+1}, r^{n+1} and the state checks
+  phase_count
+};
+inline constexpr const char* phase_names[phase_count] = {
+    "neighbors",    "rheology",     "viscosity", "advection",
+    "free_surface", "ppe_assembly", "ppe_solve", "correction"};
+
 struct StepStats {
   int ppe_iterations = 0;
   double ppe_residual = 0.0;
@@ -30,6 +48,7 @@ struct StepStats {
   int surface_particles = 0;
   int pinned_clusters = 0;
   int collisions = 0;
+  std::array<double, phase_count> phase_seconds{};  // wall s of this step per phase
 };
 
 template <int D>
@@ -73,6 +92,14 @@ class Solver {
   void move_walls();
   void shift();
   void check_state() const;
+  // Runs one phase of the step and adds its wall time to stats_.phase_seconds.
+  template <typename F>
+  void timed(Phase phase, F&& f) {
+    const auto t0 = std::chrono::steady_clock::now();
+    f();
+    stats_.phase_seconds[phase] +=
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  }
   // The first non-finite value of any registered field of a fluid particle, as "velocity of
   // particle 12 at (x, y) m"; empty when every value is finite.
   std::string first_non_finite() const;
