@@ -6,11 +6,12 @@
 
 #include "cases/params.hpp"
 #include "io/checkpoint.hpp"
-#include "io/plot.hpp"
 #include "io/render.hpp"
+#include "io/scripts.hpp"
 #include "solver/bench.hpp"
 #include "solver/run.hpp"
 #include "solver/solver.hpp"
+#include "solver/sweep.hpp"
 
 using namespace granmps;
 
@@ -78,6 +79,23 @@ int main(int argc, char** argv) {
 
   auto* reference = app.add_subcommand("reference", "print the case-file key reference (Markdown)");
 
+  SweepOptions sweep_opt;
+  auto* sweep = app.add_subcommand(
+      "sweep", "run a case for several values of one key; table (and plot) across them");
+  sweep->add_option("case", sweep_opt.case_file, "case file (TOML)")->required();
+  sweep->add_option("--vary", sweep_opt.vary, "the key and its values: key=v1,v2,...")->required();
+  sweep->add_option("--set", sweep_opt.sets, "override a key in every run: key=value (repeatable)");
+  sweep->add_option("--out", sweep_opt.out_dir, "sweep directory (default runs/<case name>_sweep)");
+  sweep->add_option("--threads", sweep_opt.threads, "total OpenMP threads (default: all)")
+      ->check(CLI::PositiveNumber);
+  sweep->add_option("--jobs", sweep_opt.jobs, "runs side by side, sharing the threads (default 1)")
+      ->check(CLI::PositiveNumber);
+  sweep->add_flag("--force", sweep_opt.force, "overwrite an existing sweep directory");
+
+  auto* validate = app.add_subcommand(
+      "validate", "run the validation cases and print a table of result against reference");
+  validate->add_flag("--quick", quick, "coarse resolution (minutes instead of tens of minutes)");
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -113,6 +131,8 @@ int main(int argc, char** argv) {
     if (*bench) return run_bench(BenchOptions{threads, quick, json_file});
     if (*render) return render_run(run_dir, field, quiet);
     if (*plot) return plot_run(run_dir);
+    if (*sweep) return run_sweep(sweep_opt);
+    if (*validate) return run_validation(quick);
     if (*reference) {
       fmt::print("{}", case_reference_markdown());
       return exit_ok;

@@ -299,8 +299,10 @@ def plot_sweep(table, out):
     ax_r.set_title("runout")
 
     ax_h.loglog(a[ok], columns["final_height_over_L0"][ok], "o", label="granmps")
-    every = np.geomspace(lo, hi, 50)
-    ax_h.loglog(every, every ** 0.4, "k-", label="Lube et al.: a^(2/5)")
+    big = np.geomspace(max(lo, 1.8), max(hi, 2.0), 50)
+    ax_h.loglog(big, big ** 0.4, "k-", label="Lube et al.: a^(2/5) (large a)")
+    small_h = np.geomspace(lo, min(hi, 1.0), 20)
+    ax_h.loglog(small_h, small_h, "k:", label="H_inf = H0 (small a: the top does not fall)")
     ax_h.set_xlabel("aspect ratio a = H₀ / L₀ (-)")
     ax_h.set_ylabel("final height H_∞ / L₀ (-)")
     ax_h.set_title("final height")

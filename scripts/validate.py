@@ -1,18 +1,33 @@
 #!/usr/bin/env python3
-"""Full-resolution validation: runs the shipped cases at their own resolution and prints a table
-of result against reference (Martin & Moyce 1952; Lube et al. 2005). Run from the repository
-root after a release build: scripts/validate.sh."""
+"""Validation: runs the shipped cases and prints a table of result against reference (Martin &
+Moyce 1952; Lube et al. 2005; the Bagnold solution of METHOD.md section 6; the seed's linear
+velocity profile in the flowing layer). `granmps validate` runs it (full resolution, tens of
+minutes); `granmps validate --quick` at half the resolution. Exit status 0 when every row holds."""
 import csv, json, math, os, subprocess, sys
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-EXE = os.path.join(ROOT, "build", "release", "granmps")
+EXE = os.environ.get("GRANMPS_EXE", os.path.join(ROOT, "build", "release", "granmps"))
 REF = os.path.join(ROOT, "tests", "data")  # copies of ../shared/reference
-OUT = os.path.join(ROOT, "runs", "validation")
+QUICK = "--quick" in sys.argv[1:]
+OUT = os.path.join(os.environ.get("GRANMPS_VALIDATION_DIR", os.path.join(ROOT, "runs")),
+                   "validation_quick" if QUICK else "validation")
+
+
+def spacing_of(case):
+    with open(os.path.join(ROOT, "cases", case)) as f:
+        for line in f:
+            if line.strip().startswith("spacing"):
+                return float(line.split("=")[1].split("#")[0])
+    raise SystemExit(f"{case}: no numerics.spacing")
 
 
 def run(case, name, *sets):
     out = os.path.join(OUT, name)
     cmd = [EXE, "run", os.path.join(ROOT, "cases", case), "--out", out, "--force", "--quiet"]
+    if QUICK:
+        cmd += ["--set", f"numerics.spacing={2 * spacing_of(case)!r}"]
+    print(f"running {case}{' (quick: twice the spacing)' if QUICK else ''} ...", file=sys.stderr,
+          flush=True)
     for s in sets:
         cmd += ["--set", s]
     subprocess.run(cmd, check=False)
@@ -37,7 +52,33 @@ def reference(name):
     return [(float(a), float(b)) for a, b in rows]
 
 
+def linear_fit_r2(xs, ys):
+    n = len(xs)
+    mx, my = sum(xs) / n, sum(ys) / n
+    sxx = sum((x - mx) ** 2 for x in xs)
+    sxy = sum((x - mx) * (y - my) for x, y in zip(xs, ys))
+    syy = sum((y - my) ** 2 for y in ys)
+    return (sxy * sxy / (sxx * syy)) if sxx > 0 and syy > 0 else float("nan")
+
+
+def flowing_layer_r2(profile_csv, fraction=0.2):
+    """R^2 of a linear fit of u(y) over the flowing layer of a vertical section: from the lowest
+    point where u exceeds `fraction` of the section's largest u up to that largest u (above it
+    lies the free surface). Returns (R^2, number of points, y range)."""
+    with open(profile_csv) as f:
+        rows = [(float(r["y_m"]), float(r["u_m_s"])) for r in csv.DictReader(f)]
+    umax_i = max(range(len(rows)), key=lambda i: rows[i][1])
+    umax = rows[umax_i][1]
+    lo = next(i for i in range(umax_i + 1) if rows[i][1] >= fraction * umax)
+    pts = rows[lo:umax_i + 1]
+    return linear_fit_r2([p[0] for p in pts], [p[1] for p in pts]), len(pts), (pts[0][0], pts[-1][0])
+
+
 rows = []  # (quantity, simulated, reference, tolerance, pass)
+s, ts = run("hydrostatic.toml", "hydrostatic")
+rel = s["max_speed_m_s"] / math.sqrt(9.81 * s["column_height_m"])
+rows.append(("hydrostatic: max speed / sqrt(gH) at the end", rel, 0.0, "< 0.01", rel < 0.01))
+
 s, ts = run("dambreak.toml", "dambreak")
 a, g = s["column_width_m"], 9.81
 t = [float(r["t_s"]) for r in ts]
@@ -61,10 +102,32 @@ for case, a in (("column_a1.25.toml", 1.25), ("column_a5.toml", 5.0), ("column_a
     stop = s["stop_time_star"]
     rows.append((f"stop time t/sqrt(H0/g), a = {a}", stop if stop is not None else float("inf"), 10.0,
                  "< 10", stop is not None and stop < 10))
+    if a == 1.25:
+        # The seed: the velocity profile on a vertical section through the flowing layer is near
+        # linear. Section x = 1.5 L0 at t = 2 sqrt(H0/g), while the front still moves.
+        r2, n, (y0, y1) = flowing_layer_r2(os.path.join(OUT, case[:-5], "profiles",
+                                                        "section_x1.5_t2.csv"))
+        rows.append((f"R^2 of linear u(y), flowing layer, x = 1.5 L0, t* = 2 ({n} pts)", r2, 1.0,
+                     "> 0.9", r2 > 0.9))
 ratio = runouts[5.0] / runouts[1.25]
 rows.append(("runout(5)/runout(1.25)", ratio, 5 ** (2 / 3) * 1.9 / 1.5, "2.8-4.2", 2.8 <= ratio <= 4.2))
 
-print(f"{'quantity':45s} {'granmps':>10s} {'reference':>10s} {'tolerance':>16s}  ok")
+# Bagnold: steady flow down a 25 degree incline against METHOD.md section 6; at 20 degrees (below
+# the friction angle, 20.9 degrees) the layer comes to rest.
+s25, ts25 = run("incline_bagnold.toml", "incline_25")
+mu_s, mu_2, I0, d, phi, g = 0.38186, 0.64347, 0.279, 0.5e-3, 0.6, 9.81
+th = math.radians(25.0)
+I_th = I0 * (math.tan(th) - mu_s) / (mu_2 - math.tan(th))
+h = 0.03
+u_surface = (2 / 3) * (I_th / d) * math.sqrt(phi * g * math.cos(th)) * h ** 1.5
+u25 = float(ts25[-1]["max_speed_m_s"])
+rows.append(("Bagnold surface speed at 25 deg (m/s)", u25, u_surface, "5%", abs(u25 / u_surface - 1) <= 0.05))
+s20, ts20 = run("incline_bagnold.toml", "incline_20", "incline.angle=20.0")
+u20 = float(ts20[-1]["max_speed_m_s"])
+rows.append(("speed at 20 deg / Bagnold speed at 25 deg", u20 / u_surface, 0.0, "< 0.01", u20 / u_surface < 0.01))
+
+print(f"\ngranmps validation{' (quick: twice the spacing of the shipped cases)' if QUICK else ''}, runs in {OUT}")
+print(f"{'quantity':62s} {'granmps':>10s} {'reference':>10s} {'tolerance':>16s}  ok")
 for q, sim, ref, tol, ok in rows:
-    print(f"{q:45s} {sim:10.3f} {ref:10.3f} {tol:>16s}  {'yes' if ok else 'NO'}")
+    print(f"{q:62s} {sim:10.3f} {ref:10.3f} {tol:>16s}  {'yes' if ok else 'NO'}")
 sys.exit(0 if all(r[4] for r in rows) else 1)

@@ -72,7 +72,19 @@ inline Table parse_csv(const std::string& text, const std::string& origin) {
     if (cells.size() != t.names.size())
       throw std::runtime_error(origin + ": a row has " + std::to_string(cells.size()) +
                                " cells, the header " + std::to_string(t.names.size()));
-    for (std::size_t c = 0; c < cells.size(); ++c) t.columns[c].push_back(std::stod(cells[c]));
+    // A cell that is not a number (a status word) reads as NaN; a number must be whole.
+    for (std::size_t c = 0; c < cells.size(); ++c) {
+      std::size_t used = 0;
+      double v = std::nan("");
+      try {
+        v = std::stod(cells[c], &used);
+      } catch (const std::invalid_argument&) {
+        used = cells[c].size();
+      }
+      if (used != cells[c].size())
+        throw std::runtime_error(origin + ": cell '" + cells[c] + "' is a cut number");
+      t.columns[c].push_back(v);
+    }
   }
   return t;
 }

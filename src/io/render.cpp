@@ -16,7 +16,8 @@
 
 #include <nlohmann/json.hpp>
 
-#include "io/plot.hpp"
+#include "io/process.hpp"
+#include "io/scripts.hpp"
 #include "solver/run.hpp"
 
 namespace granmps {

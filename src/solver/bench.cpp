@@ -2,9 +2,6 @@
 
 #include <fmt/format.h>
 #include <omp.h>
-#include <spawn.h>
-#include <sys/resource.h>
-#include <sys/wait.h>
 #include <unistd.h>
 
 #include <cmath>
@@ -15,9 +12,8 @@
 #include <stdexcept>
 
 #include "io/atomic_file.hpp"
+#include "io/process.hpp"
 #include "solver/solver.hpp"
-
-extern char** environ;
 
 namespace granmps {
 
@@ -44,15 +40,10 @@ std::string slurp(const fs::path& file) {
 // phase shares and the child's peak resident memory.
 nlohmann::json run_one(const BenchRun& b, const fs::path& dir) {
   const fs::path out = dir / b.label;
-  std::vector<std::string> args = {fs::read_symlink("/proc/self/exe").string(),
-                                   "run",
-                                   b.case_file.string(),
-                                   "--out",
-                                   out.string(),
-                                   "--force",
-                                   "--quiet",
-                                   "--set",
-                                   "numerics.preconditioner=\"" + b.preconditioner + "\""};
+  std::vector<std::string> args = {
+      self_executable(), "run",        b.case_file.string(),
+      "--out",           out.string(), "--force",
+      "--quiet",         "--set",      "numerics.preconditioner=\"" + b.preconditioner + "\""};
   if (b.threads > 0) {
     args.push_back("--threads");
     args.push_back(std::to_string(b.threads));
@@ -61,18 +52,10 @@ nlohmann::json run_one(const BenchRun& b, const fs::path& dir) {
     args.push_back("--set");
     args.push_back(s);
   }
-  std::vector<char*> argv;
-  for (auto& a : args) argv.push_back(a.data());
-  argv.push_back(nullptr);
-  pid_t pid = 0;
-  if (posix_spawn(&pid, argv[0], nullptr, nullptr, argv.data(), environ) != 0)
-    throw std::runtime_error("bench: cannot start " + args[0]);
-  int status = 0;
-  struct rusage usage {};
-  wait4(pid, &status, 0, &usage);
-  if (!WIFEXITED(status) || WEXITSTATUS(status) != 0)
-    throw std::runtime_error(
-        fmt::format("bench: the run {} failed (status {}); see {}", b.label, status, out.string()));
+  const ProcessResult run = wait_process(spawn_process(args), b.label);
+  if (run.status != 0)
+    throw std::runtime_error(fmt::format("bench: the run {} failed (exit status {}); see {}",
+                                         b.label, run.status, out.string()));
   const nlohmann::json s = nlohmann::json::parse(slurp(out / "summary.json"));
   nlohmann::json r;
   r["case"] = b.label;
@@ -90,9 +73,8 @@ nlohmann::json run_one(const BenchRun& b, const fs::path& dir) {
   r["phase_share_of_wall"] = shares;
   const double steps = std::max(1.0, s["steps"].get<double>());
   r["ppe_solve_seconds_per_step"] = s["phase_wall_seconds"]["ppe_solve"].get<double>() / steps;
-  r["peak_memory_bytes"] = static_cast<double>(usage.ru_maxrss) * 1024.0;  // ru_maxrss is in KiB
-  r["peak_memory_bytes_per_particle"] =
-      static_cast<double>(usage.ru_maxrss) * 1024.0 / s["particles"].get<double>();
+  r["peak_memory_bytes"] = run.peak_memory_bytes;
+  r["peak_memory_bytes_per_particle"] = run.peak_memory_bytes / s["particles"].get<double>();
   fs::remove_all(out);
   return r;
 }

@@ -1,6 +1,6 @@
-// Plots of a run's time series and profiles, and of a parameter sweep, drawn by
-// scripts/plot_run.py (python3 + matplotlib): the figures are easier to keep right in matplotlib
-// than in C++, and the script also works on its own.
+// The Python helper scripts, run with Debian's /usr/bin/python3: the plots of a run and of a
+// parameter sweep (scripts/plot_run.py, matplotlib: figures are easier to keep right there than
+// in C++, and the script also works on its own), and the validation table (scripts/validate.py).
 #pragma once
 #include <filesystem>
 #include <string>
@@ -19,9 +19,8 @@ int plot_run(const std::filesystem::path& run_dir);
 // final_height_over_L0. Returns as plot_run.
 int plot_sweep(const std::filesystem::path& table_csv, const std::filesystem::path& out_png);
 
-// Runs a program with arguments argv (argv[0] is searched on PATH unless it holds a '/'), with
-// the standard streams inherited, and waits for it. Returns its exit status, or 128 + the signal
-// number if a signal ended it. Throws std::runtime_error if it cannot be started.
-int run_external(const std::vector<std::string>& argv);
+// `granmps validate [--quick]`: runs scripts/validate.py with this executable; it prints a table
+// of result against reference and exits 0 when every row holds.
+int run_validation(bool quick);
 
 }  // namespace granmps

@@ -1,0 +1,51 @@
+#include "io/process.hpp"
+
+#include <fmt/format.h>
+#include <spawn.h>
+#include <sys/resource.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstring>
+#include <filesystem>
+#include <stdexcept>
+
+extern char** environ;
+
+namespace granmps {
+
+pid_t spawn_process(const std::vector<std::string>& argv) {
+  if (argv.empty()) throw std::logic_error("spawn_process needs a program");
+  std::vector<char*> args;
+  for (const auto& a : argv) args.push_back(const_cast<char*>(a.c_str()));
+  args.push_back(nullptr);
+  pid_t pid = 0;
+  const int spawned = posix_spawnp(&pid, args[0], nullptr, nullptr, args.data(), environ);
+  if (spawned != 0)
+    throw std::runtime_error(fmt::format("cannot run {}: {}", argv[0], std::strerror(spawned)));
+  return pid;
+}
+
+ProcessResult wait_process(pid_t pid, const std::string& name) {
+  int status = 0;
+  struct rusage usage {};
+  while (wait4(pid, &status, 0, &usage) < 0) {
+    if (errno != EINTR)
+      throw std::runtime_error(fmt::format("waiting for {}: {}", name, std::strerror(errno)));
+  }
+  ProcessResult r;
+  r.status = WIFSIGNALED(status) ? 128 + WTERMSIG(status) : WEXITSTATUS(status);
+  r.peak_memory_bytes = static_cast<double>(usage.ru_maxrss) * 1024.0;  // ru_maxrss is in KiB
+  return r;
+}
+
+int run_external(const std::vector<std::string>& argv) {
+  return wait_process(spawn_process(argv), argv.at(0)).status;
+}
+
+std::string self_executable() {
+  return std::filesystem::read_symlink("/proc/self/exe").string();
+}
+
+}  // namespace granmps

@@ -1,0 +1,29 @@
+// Child processes: granmps runs (bench, sweep) and helper scripts (plots), with the standard
+// streams inherited.
+#pragma once
+#include <sys/types.h>
+
+#include <string>
+#include <vector>
+
+namespace granmps {
+
+struct ProcessResult {
+  int status = 0;                // exit status, or 128 + the signal number that ended it
+  double peak_memory_bytes = 0;  // the child's peak resident memory
+};
+
+// Starts argv[0] (searched on PATH unless it holds a '/') with arguments argv. Throws
+// std::runtime_error naming the program if it cannot be started.
+pid_t spawn_process(const std::vector<std::string>& argv);
+
+// Waits for a child started by spawn_process.
+ProcessResult wait_process(pid_t pid, const std::string& name);
+
+// spawn_process, then wait_process; returns the exit status.
+int run_external(const std::vector<std::string>& argv);
+
+// The path of the running granmps executable (to start granmps runs as children).
+std::string self_executable();
+
+}  // namespace granmps

@@ -1,0 +1,153 @@
+#include "solver/sweep.hpp"
+
+#include <fmt/format.h>
+#include <omp.h>
+
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <sstream>
+#include <stdexcept>
+
+#include "cases/params.hpp"
+#include "io/atomic_file.hpp"
+#include "io/process.hpp"
+#include "io/scripts.hpp"
+#include "solver/run.hpp"
+
+namespace granmps {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+std::vector<std::string> split(const std::string& s, char sep) {
+  std::vector<std::string> out;
+  std::string item;
+  std::istringstream in(s);
+  while (std::getline(in, item, sep)) out.push_back(item);
+  return out;
+}
+
+// A value as a directory name: letters, digits and . - + only.
+std::string file_safe(const std::string& v) {
+  std::string s;
+  for (char c : v)
+    s +=
+        (std::isalnum(static_cast<unsigned char>(c)) || c == '.' || c == '-' || c == '+') ? c : '_';
+  return s;
+}
+
+}  // namespace
+
+int run_sweep(const SweepOptions& opt) {
+  const std::size_t eq = opt.vary.find('=');
+  if (eq == std::string::npos || eq == 0 || eq + 1 >= opt.vary.size())
+    throw CaseError(fmt::format("--vary {}: expected key=v1,v2,...", opt.vary));
+  const std::string key = opt.vary.substr(0, eq);
+  const std::vector<std::string> values = split(opt.vary.substr(eq + 1), ',');
+  if (values.empty()) throw CaseError(fmt::format("--vary {}: no values", opt.vary));
+
+  // Every variant must be a valid case before any run starts.
+  std::vector<CaseParams> variants;
+  for (const auto& v : values) {
+    std::vector<std::string> sets = opt.sets;
+    sets.push_back(fmt::format("{}={}", key, v));
+    variants.push_back(parse_case(opt.case_file, sets));
+  }
+  const fs::path dir = opt.out_dir.empty()
+                           ? fs::path(default_run_dir(variants[0]).string() + "_sweep")
+                           : fs::path(opt.out_dir);
+  if (fs::exists(dir) && !fs::is_empty(dir)) {
+    if (!opt.force)
+      throw std::runtime_error(fmt::format(
+          "{}: the sweep directory exists; pass --force to overwrite it", dir.string()));
+    fs::remove_all(dir);
+  }
+  fs::create_directories(dir);
+
+  const int budget = opt.threads > 0 ? opt.threads : omp_get_num_procs();
+  const int jobs = std::max(1, std::min<int>(opt.jobs, static_cast<int>(values.size())));
+  const int threads_each = std::max(1, budget / jobs);
+  fmt::print(
+      stderr,
+      "granmps sweep: {} runs of {} over {} = {}, {} at a time with {} thread{} each -> {}\n",
+      values.size(), opt.case_file, key, opt.vary.substr(eq + 1), jobs, threads_each,
+      threads_each == 1 ? "" : "s", dir.string());
+
+  std::vector<fs::path> run_dirs;
+  for (const auto& v : values) run_dirs.push_back(dir / file_safe(fmt::format("{}={}", key, v)));
+  std::map<pid_t, std::size_t> running;
+  std::vector<int> status(values.size(), -1);
+  std::size_t next = 0;
+  const auto start = [&](std::size_t i) {
+    std::vector<std::string> args = {
+        self_executable(),    "run",     opt.case_file, "--out",
+        run_dirs[i].string(), "--quiet", "--threads",   std::to_string(threads_each)};
+    for (const auto& s : opt.sets) {
+      args.push_back("--set");
+      args.push_back(s);
+    }
+    args.push_back("--set");
+    args.push_back(fmt::format("{}={}", key, values[i]));
+    running[spawn_process(args)] = i;
+    fmt::print(stderr, "  started {} = {}\n", key, values[i]);
+  };
+  while (next < values.size() || !running.empty()) {
+    while (next < values.size() && static_cast<int>(running.size()) < jobs) start(next++);
+    const pid_t pid = running.begin()->first;  // the oldest: results come back in order
+    const std::size_t i = running.begin()->second;
+    status[i] = wait_process(pid, "granmps run").status;
+    running.erase(running.begin());
+    fmt::print(stderr, "  finished {} = {} (exit {})\n", key, values[i], status[i]);
+  }
+
+  // The table: the varied value, then the key results of every run.
+  const std::vector<std::string> figures = {"aspect_ratio",      "runout",  "final_height_over_L0",
+                                            "final_height_m",    "front_m", "stop_time_star",
+                                            "simulated_seconds", "steps",   "wall_seconds"};
+  std::string table = fmt::format("{},status", key);
+  for (const auto& f : figures) table += fmt::format(",{}", f);
+  table += "\n";
+  fmt::print("{:>14} {:>10}", key, "status");
+  for (const auto& f : figures) fmt::print(" {:>20}", f);
+  fmt::print("\n");
+  bool all_ok = true;
+  bool column = true;
+  for (std::size_t i = 0; i < values.size(); ++i) {
+    nlohmann::json s;
+    try {
+      std::ifstream in(run_dirs[i] / "summary.json");
+      s = nlohmann::json::parse(in);
+    } catch (const std::exception&) {
+      s["status"] = "no summary";
+    }
+    const std::string st = s.value("status", "?");
+    all_ok = all_ok && status[i] == 0 && st == "completed";
+    column = column && s.value("type", "") == "column";
+    table += fmt::format("{},{}", values[i], st);
+    fmt::print("{:>14} {:>10}", values[i], st);
+    for (const auto& f : figures) {
+      const bool num = s.contains(f) && s[f].is_number();
+      table += num ? fmt::format(",{}", s[f].get<double>()) : std::string(",");
+      fmt::print(" {:>20}", num ? fmt::format("{:.4g}", s[f].get<double>()) : "-");
+    }
+    table += "\n";
+    fmt::print("\n");
+  }
+  write_text_atomically(dir / "sweep.csv", table);
+  fmt::print("table: {}\n", (dir / "sweep.csv").string());
+  fmt::print(
+      "runout = (L_inf - L0)/L0; final_height_over_L0 = H_inf/L0; stop_time_star in sqrt(H0/g); "
+      "lengths in m, times in s.\n");
+  std::fflush(stdout);
+  if (column) {
+    if (plot_sweep(dir / "sweep.csv", dir / "sweep.png") == 0)
+      fmt::print("plot: {}\n", (dir / "sweep.png").string());
+  }
+  return all_ok ? exit_ok : exit_numerical;
+}
+
+}  // namespace granmps

@@ -1,0 +1,95 @@
+// The granmps command as a user meets it (issue 5): every command has --help, an existing run
+// directory is not overwritten without --force, and a sweep over the aspect ratio gives the
+// runout table and plot with the experimental laws.
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <fmt/format.h>
+
+#include "run_helpers.hpp"
+
+namespace granmps {
+namespace {
+
+using namespace granmps::testing;
+
+const fs::path kExe = GRANMPS_EXE;
+
+// Runs a shell command line; returns its exit status and output (stdout and stderr).
+std::pair<int, std::string> shell(const std::string& command) {
+  const std::string line = command + " 2>&1";
+  FILE* p = ::popen(line.c_str(), "r");
+  if (!p) throw std::runtime_error("cannot run " + command);
+  std::string out;
+  char buf[4096];
+  while (const std::size_t n = std::fread(buf, 1, sizeof buf, p)) out.append(buf, n);
+  const int status = ::pclose(p);
+  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, out};
+}
+
+TEST(Commands, EveryCommandHasHelp) {
+  for (const char* cmd :
+       {"", "run", "check", "render", "plot", "bench", "sweep", "validate", "reference"}) {
+    const auto [rc, out] = shell(fmt::format("{} {} --help", kExe.string(), cmd));
+    EXPECT_EQ(rc, 0) << cmd << ": " << out;
+    EXPECT_NE(out.find("Usage"), std::string::npos) << cmd << ": " << out;
+  }
+  // The exit codes are documented in the top-level help.
+  const auto [rc, out] = shell(kExe.string() + " --help");
+  for (const char* code : {"0 success", "1 bad command line", "2 bad case file",
+                           "3 numerical failure", "4 output", "5 stopped by SIGINT/SIGTERM"})
+    EXPECT_NE(out.find(code), std::string::npos) << code;
+}
+
+TEST(Commands, ExistingRunDirectoryNeedsForce) {
+  const fs::path dir = fs::temp_directory_path() / fmt::format("granmps_cmd_force_{}", ::getpid());
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  std::ofstream(dir / "precious.txt") << "keep me\n";
+  const std::string run = fmt::format(
+      "{} run {}/cases/hydrostatic.toml --out {} --set numerics.spacing=0.05 --set "
+      "case.end_time=0.01 --quiet",
+      kExe.string(), kSourceDir.string(), dir.string());
+  const auto [rc, out] = shell(run);
+  EXPECT_EQ(rc, 4) << out;
+  EXPECT_NE(out.find("--force"), std::string::npos) << out;
+  EXPECT_EQ(slurp(dir / "precious.txt"), "keep me\n");
+  EXPECT_EQ(shell(run + " --force").first, 0);
+  EXPECT_FALSE(fs::exists(dir / "precious.txt"));
+  fs::remove_all(dir);
+}
+
+// The sweep of the issue's acceptance, at 10 particles across L0 (spacing 5 mm, L0 = 5 cm) and
+// to t = 1.9 s (10 sqrt(H0/g) for a = 7): six runs, a table and a plot. Measured runouts
+// 0.33, 1.20, 2.45, 3.74, 6.53, 8.61 for a = 0.5 ... 7. For a >= 1 they lie in the band of channel
+// experiments, 0.8 to 1.6 times Lube et al.'s law (METHOD.md section 6); a = 0.5 is left out of
+// the band check: its column is 5 particles tall at this spacing, too few to resolve the thin
+// slide at the foot.
+TEST(Commands, SweepOverAspectRatioGivesTableAndPlot) {
+  const fs::path dir = fs::temp_directory_path() / fmt::format("granmps_cmd_sweep_{}", ::getpid());
+  const auto [rc, out] = shell(fmt::format(
+      "{} sweep {}/cases/column_a5.toml --vary column.aspect_ratio=0.5,1,2,3,5,7 --set "
+      "numerics.spacing=5e-3 --set case.end_time=1.9 --out {} --force --jobs 2 --threads 2",
+      kExe.string(), kSourceDir.string(), dir.string()));
+  std::printf("%s", out.c_str());
+  ASSERT_EQ(rc, 0) << out;
+  const Table t = parse_csv(slurp(dir / "sweep.csv"), "sweep.csv");
+  ASSERT_EQ(t.rows(), 6u);
+  const auto& a = t["aspect_ratio"];
+  const auto& runout = t["runout"];
+  for (std::size_t i = 0; i < t.rows(); ++i) {
+    if (i > 0) {
+      EXPECT_GT(runout[i], runout[i - 1]) << "runout grows with a";
+    }
+    if (a[i] < 1.0) continue;
+    const double lube = a[i] < 2.3 ? 1.2 * a[i] : 1.9 * std::pow(a[i], 2.0 / 3.0);
+    EXPECT_GE(runout[i] / lube, 0.8) << "a = " << a[i];
+    EXPECT_LE(runout[i] / lube, 1.6) << "a = " << a[i];
+  }
+  EXPECT_GT(fs::file_size(dir / "sweep.png"), 10000u);
+  fs::remove_all(dir);
+}
+
+}  // namespace
+}  // namespace granmps
