@@ -57,3 +57,16 @@ if(GRANMPS_BUILD_TESTS)
   gtest_discover_tests(granmps_tests DISCOVERY_TIMEOUT 60
                        PROPERTIES ENVIRONMENT "OMP_NUM_THREADS=1")
 endif()
+
+# The case-parser fuzz target (libFuzzer, clang only): cmake --preset fuzz, then
+# cmake --build --preset fuzz; scripts/fuzz.sh runs it for a bounded time.
+option(GRANMPS_FUZZ "build the libFuzzer target of the case parser (clang)" OFF)
+if(GRANMPS_FUZZ)
+  add_executable(fuzz_case_parser tests/fuzz/fuzz_case_parser.cpp src/cases/params.cpp)
+  target_include_directories(fuzz_case_parser PRIVATE ${CMAKE_SOURCE_DIR}/src)
+  target_compile_options(fuzz_case_parser PRIVATE -fsanitize=fuzzer,address,undefined
+                                                  -fno-sanitize-recover=undefined)
+  target_link_options(fuzz_case_parser PRIVATE -fsanitize=fuzzer,address,undefined)
+  target_link_libraries(fuzz_case_parser PRIVATE fmt::fmt tomlplusplus::tomlplusplus
+                                                 granmps_warnings)
+endif()

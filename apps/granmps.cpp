@@ -4,6 +4,7 @@
 #include <CLI/CLI.hpp>
 #include <cstdio>
 
+#include "cases/builder.hpp"
 #include "cases/params.hpp"
 #include "io/checkpoint.hpp"
 #include "io/render.hpp"
@@ -19,7 +20,20 @@ namespace {
 
 int check(const std::string& file, const std::vector<std::string>& sets) {
   const CaseParams p = parse_case(file, sets);
+  // The geometry too (a block outside its tank, overlapping blocks, more particles than the
+  // machine holds), as a run would build it.
+  std::size_t particles = 0;
+  if (p.integer("case.dimension") == 3) {
+    ParticleSet<3> ps;
+    build_case<3>(p, ps);
+    particles = ps.size();
+  } else {
+    ParticleSet<2> ps;
+    build_case<2>(p, ps);
+    particles = ps.size();
+  }
   fmt::print("{}", p.to_toml());
+  fmt::print("# {} particles (material, walls and dummies)\n", particles);
   fmt::print("# {}: valid\n", file);
   return exit_ok;
 }

@@ -1,8 +1,21 @@
 #!/usr/bin/env bash
-# The test command: installs the Debian 12 packages, builds the release preset, runs the tests.
+# The test command: installs the Debian 12 packages, builds the release preset and runs the whole
+# suite; then the unit tests again under AddressSanitizer + UndefinedBehaviorSanitizer, and the
+# case parser under libFuzzer for a bounded time (FUZZ_SECONDS, default 60).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 scripts/install_deps.sh
 cmake --preset release
 cmake --build --preset release -j2
 ctest --preset release --output-on-failure -j2
+
+# Sanitizers: the unit tests, without the whole-simulation runs (10-20x slower under ASan; the
+# release build above runs them).
+cmake --preset asan
+cmake --build --preset asan -j2
+ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 LSAN_OPTIONS=suppressions="$PWD/tests/lsan.supp" \
+UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 OMP_NUM_THREADS=2 \
+  build/asan/granmps_tests --gtest_brief=1 \
+  --gtest_filter='-*Validation*:Reliability.*:Retry.Absurd*:Retry.StepThat*:Commands.Sweep*'
+
+scripts/fuzz.sh

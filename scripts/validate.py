@@ -98,7 +98,8 @@ for case, a in (("column_a1.25.toml", 1.25), ("column_a5.toml", 5.0), ("column_a
     runouts[a] = s["runout"]
     rows.append((f"runout (L_inf - L0)/L0, a = {a}", s["runout"], lube(a), "0.8-1.6 x",
                  0.8 <= s["runout"] / lube(a) <= 1.6))
-    rows.append((f"H_inf/L0, a = {a}", s["final_height_over_L0"], a ** 0.4, "(a^2/5, large a)", True))
+    # Informational (no acceptance bound): Lube et al.'s a^(2/5) holds for large a only.
+    rows.append((f"H_inf/L0, a = {a}", s["final_height_over_L0"], a ** 0.4, "a^(2/5), large a", None))
     stop = s["stop_time_star"]
     rows.append((f"stop time t/sqrt(H0/g), a = {a}", stop if stop is not None else float("inf"), 10.0,
                  "< 10", stop is not None and stop < 10))
@@ -129,5 +130,5 @@ rows.append(("speed at 20 deg / Bagnold speed at 25 deg", u20 / u_surface, 0.0, 
 print(f"\ngranmps validation{' (quick: twice the spacing of the shipped cases)' if QUICK else ''}, runs in {OUT}")
 print(f"{'quantity':62s} {'granmps':>10s} {'reference':>10s} {'tolerance':>16s}  ok")
 for q, sim, ref, tol, ok in rows:
-    print(f"{q:62s} {sim:10.3f} {ref:10.3f} {tol:>16s}  {'yes' if ok else 'NO'}")
-sys.exit(0 if all(r[4] for r in rows) else 1)
+    print(f"{q:62s} {sim:10.3f} {ref:10.3f} {tol:>16s}  {'info' if ok is None else 'yes' if ok else 'NO'}")
+sys.exit(0 if all(r[4] is not False for r in rows) else 1)

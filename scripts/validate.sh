@@ -5,4 +5,4 @@ cd "$(dirname "$0")/.."
 scripts/install_deps.sh
 cmake --preset release >/dev/null
 cmake --build --preset release -j2
-python3 scripts/validate.py
+build/release/granmps validate "$@"

@@ -12,6 +12,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <nlohmann/json.hpp>
 #include <sstream>
 #include <stdexcept>
@@ -112,6 +113,7 @@ struct RunOutput {
   std::string series_text;
   Table series;
   VtuFrame last_frame;
+  std::map<std::string, std::string> profiles;  // profiles/*.csv by file name
   double wall_s = 0.0;
 };
 
@@ -143,6 +145,9 @@ inline RunOutput run_and_load(const CaseParams& params, const std::string& tag, 
   const auto frames = read_pvd(dir / "frames.pvd");
   if (frames.empty()) throw std::runtime_error((dir / "frames.pvd").string() + ": no frames");
   out.last_frame = read_vtu(dir / frames.back().second);
+  if (fs::exists(dir / "profiles"))
+    for (const auto& e : fs::directory_iterator(dir / "profiles"))
+      out.profiles[e.path().filename().string()] = slurp(e.path());
   if (std::getenv("GRANMPS_KEEP_RUNS")) {
     std::printf("  run directory kept: %s\n", dir.string().c_str());
   } else {

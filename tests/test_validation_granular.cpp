@@ -22,7 +22,34 @@ double lube_runout(double a) {
 
 struct Collapse {
   double runout = 0.0, height_over_L0 = 0.0, stop_star = 0.0;
+  std::map<std::string, std::string> profiles;
 };
+
+// R^2 of a least-squares line u(y) over the flowing layer of a vertical section: from the lowest
+// bin where u reaches `fraction` of the section's largest u up to that largest u (above it lies
+// the free surface). The same definition as scripts/validate.py.
+double flowing_layer_r2(const Table& t, double fraction, std::size_t& points) {
+  const auto& y = t["y_m"];
+  const auto& u = t["u_m_s"];
+  std::size_t top = 0;
+  for (std::size_t i = 0; i < u.size(); ++i)
+    if (u[i] > u[top]) top = i;
+  std::size_t lo = 0;
+  while (lo < top && u[lo] < fraction * u[top]) ++lo;
+  points = top - lo + 1;
+  double my = 0, mu = 0;
+  for (std::size_t i = lo; i <= top; ++i) {
+    my += y[i] / points;
+    mu += u[i] / points;
+  }
+  double syy = 0, suu = 0, syu = 0;
+  for (std::size_t i = lo; i <= top; ++i) {
+    syy += (y[i] - my) * (y[i] - my);
+    suu += (u[i] - mu) * (u[i] - mu);
+    syu += (y[i] - my) * (u[i] - mu);
+  }
+  return syy > 0 && suu > 0 ? syu * syu / (syy * suu) : 0.0;
+}
 
 // Coarse for CI: 20 particles across L0 (issue #3 asks for 40 in the full validation).
 Collapse run_column(const std::string& file, const std::string& tag) {
@@ -47,6 +74,7 @@ Collapse run_column(const std::string& file, const std::string& tag) {
   c.stop_star = r.summary.at("stop_time_star").is_null()
                     ? std::numeric_limits<double>::infinity()
                     : r.summary.at("stop_time_star").get<double>();
+  c.profiles = r.profiles;
   const double a = r.summary.at("aspect_ratio").get<double>();
   std::printf(
       "  a = %.2f: runout %.2f (Lube %.2f, ratio %.2f, band 0.8-1.6), H_inf/L0 %.2f "
@@ -75,6 +103,20 @@ TEST(GranularValidation, ColumnCollapseRunoutFollowsLube) {
   std::printf("  runout(5)/runout(1.25) = %.2f (issue: 2.8-4.2)\n", ratio);
   EXPECT_GT(ratio, 2.8);
   EXPECT_LT(ratio, 4.5);
+
+  // Issue #3 and the seed: on a vertical section through the flowing layer of the a = 1.25
+  // collapse the velocity profile is near linear. Section x = 1.5 L0 at t = 2 sqrt(H0/g), while
+  // the front still moves. "Near linear" is taken as R^2 > 0.9. This is a loose criterion: over
+  // the same window a Bagnold (power 3/2) profile gives R^2 = 0.97 and an exponential one
+  // (exp(4 y/h)) 0.96, so it shows a layer sheared throughout its depth, not which profile it is;
+  // the figure itself goes to the closing note.
+  std::size_t points = 0;
+  const Table section = parse_csv(low.profiles.at("section_x1.5_t2.csv"), "section_x1.5_t2.csv");
+  const double r2 = flowing_layer_r2(section, 0.2, points);
+  std::printf("  R^2 of a linear u(y) in the flowing layer, x = 1.5 L0, t* = 2: %.3f (%zu bins)\n",
+              r2, points);
+  EXPECT_GE(points, 4u);
+  EXPECT_GT(r2, 0.9);
 }
 
 TEST(GranularValidation, LayerBelowFrictionAngleComesToRest) {

@@ -5,13 +5,45 @@
 #include <cmath>
 #include <numbers>
 
+#include <unistd.h>
+
 namespace granmps {
 
 namespace {
 
+constexpr double bytes_per_particle_budget = 2048.0;
+
+// The largest particle count this machine can hold: its memory over the measured peak per
+// particle (about 1.4 KB at 1e6 particles in 2D, `granmps bench`), with room to spare, and
+// never beyond the 32-bit particle ids.
+double max_particles() {
+  const double memory = static_cast<double>(::sysconf(_SC_PHYS_PAGES)) *
+                        static_cast<double>(::sysconf(_SC_PAGE_SIZE));
+  return std::min(memory / bytes_per_particle_budget, 2.0e9);
+}
+
+// Thrown by the particle generators before they allocate more than max_particles(); build_case
+// turns it into a CaseError on numerics.spacing.
+struct TooManyParticles {
+  double sites;
+};
+
+void check_room(std::size_t existing, double more) {
+  if (static_cast<double>(existing) + more > max_particles())
+    throw TooManyParticles{static_cast<double>(existing) + more};
+}
+
+// Lattice cells in a length (rounded up), refused beyond what any case could hold.
+int cells(double length, double l0) {
+  const double n = std::ceil(length / l0 - 1e-9);
+  check_room(0, n);
+  return static_cast<int>(n);
+}
+
 // Number of lattice spacings in a length that must be a whole number of them.
 int whole_spacings(const CaseParams& p, const std::string& key, double length, double l0) {
   const double n = length / l0;
+  check_room(0, n);
   const long long k = std::llround(n);
   if (k < 1 || std::abs(n - static_cast<double>(k)) > 1e-6 * std::max(1.0, n))
     p.fail(key, fmt::format("must be a whole number of spacings (l0 = {} m gives {:.4f})", l0, n));
@@ -27,6 +59,7 @@ void add_tank_walls(ParticleSet<D>& ps, double x_lo, int nx, int ny, int nz, boo
                     int layers, int wall_layers, double l0) {
   const int i_lo = left ? -layers : 0, i_hi = right ? nx + layers : nx;
   const int k_lo = D == 3 ? -layers : 0, k_hi = D == 3 ? nz + layers : 1;
+  check_room(ps.size(), double(i_hi - i_lo) * double(ny + layers) * double(k_hi - k_lo));
   for (int k = k_lo; k < k_hi; ++k)
     for (int j = -layers; j < ny; ++j)
       for (int i = i_lo; i < i_hi; ++i) {
@@ -68,16 +101,24 @@ int add_fluid_block(ParticleSet<D>& ps, const Vec<D>& lo, const Vec<D>& hi, doub
                     double l0, double rho_g) {
   // Sites are at x_origin + (i + 0.5) l0 along x and (j + 0.5) l0 along y and z.
   const auto first = [&](double a, double origin) {
-    return static_cast<int>(std::ceil((a - origin) / l0 - 0.5 - 1e-9));
+    return std::ceil((a - origin) / l0 - 0.5 - 1e-9);
   };
   const auto last = [&](double b, double origin) {
-    return static_cast<int>(std::floor((b - origin) / l0 - 0.5 + 1e-9));
+    return std::floor((b - origin) / l0 - 0.5 + 1e-9);
   };
+  double sites = 1.0;
+  for (int d = 0; d < D; ++d) {
+    const double origin = d == 0 ? x_origin : 0.0;
+    sites *= std::max(0.0, last(hi[d], origin) - first(lo[d], origin) + 1.0);
+  }
+  check_room(ps.size(), sites);  // before any index below is cast to int
   int count = 0;
-  const int k0 = D == 3 ? first(lo[D - 1], 0.0) : 0, k1 = D == 3 ? last(hi[D - 1], 0.0) : 0;
+  const auto index = [](double v) { return static_cast<int>(v); };
+  const int k0 = D == 3 ? index(first(lo[D - 1], 0.0)) : 0;
+  const int k1 = D == 3 ? index(last(hi[D - 1], 0.0)) : 0;
   for (int k = k0; k <= k1; ++k)
-    for (int j = first(lo[1], 0.0); j <= last(hi[1], 0.0); ++j)
-      for (int i = first(lo[0], x_origin); i <= last(hi[0], x_origin); ++i) {
+    for (int j = index(first(lo[1], 0.0)); j <= index(last(hi[1], 0.0)); ++j)
+      for (int i = index(first(lo[0], x_origin)); i <= index(last(hi[0], x_origin)); ++i) {
         Vec<D> x = Vec<D>::zero();
         x[0] = x_origin + (i + 0.5) * l0;
         x[1] = (j + 0.5) * l0;
@@ -92,7 +133,7 @@ int add_fluid_block(ParticleSet<D>& ps, const Vec<D>& lo, const Vec<D>& hi, doub
 }  // namespace
 
 template <int D>
-BuiltCase<D> build_case(const CaseParams& p, ParticleSet<D>& ps) {
+BuiltCase<D> build_case_unchecked(const CaseParams& p, ParticleSet<D>& ps) {
   BuiltCase<D> bc;
   CaseInfo& info = bc.info;
   SolverSettings<D>& s = bc.settings;
@@ -224,6 +265,7 @@ BuiltCase<D> build_case(const CaseParams& p, ParticleSet<D>& ps) {
       if (!(width > 0.0)) p.fail("tank.width", "a 3D tank needs a width (or blocks with z ranges)");
       nz = whole_spacings(p, "tank.width", width, l0);
     }
+    std::vector<std::pair<Vec<D>, Vec<D>>> blocks_so_far;
     for (int b = 0; b < nblocks; ++b) {
       const auto key = [&](const char* c) { return fmt::format("block[{}].{}", b, c); };
       const auto& rx = p.numbers(key("x"));
@@ -247,6 +289,16 @@ BuiltCase<D> build_case(const CaseParams& p, ParticleSet<D>& ps) {
           hi[2] = rz[1];
         }
       }
+      // Two blocks that share a region would put two particles on each of its lattice sites.
+      for (std::size_t other = 0; other < blocks_so_far.size(); ++other) {
+        bool overlap = true;
+        for (int d = 0; d < D; ++d)
+          overlap = overlap && std::min(hi[d], blocks_so_far[other].second[d]) -
+                                       std::max(lo[d], blocks_so_far[other].first[d]) >
+                                   0.5 * l0;
+        if (overlap) p.fail(key("x"), fmt::format("the block overlaps block[{}]", other));
+      }
+      blocks_so_far.emplace_back(lo, hi);
       if (add_fluid_block(ps, lo, hi, 0.0, l0, rho_g) == 0)
         p.fail(key("x"), "the block holds no particle at this spacing");
       top = std::max(top, ry[1]);
@@ -257,9 +309,8 @@ BuiltCase<D> build_case(const CaseParams& p, ParticleSet<D>& ps) {
       }
     }
     const double height = p.given("tank.height") ? p.number("tank.height") : 1.2 * top;
-    add_tank_walls(ps, 0.0, nx, static_cast<int>(std::ceil(height / l0 - 1e-9)), nz,
-                   p.boolean("tank.left_wall"), p.boolean("tank.right_wall"), layers, wall_layers,
-                   l0);
+    add_tank_walls(ps, 0.0, nx, cells(height, l0), nz, p.boolean("tank.left_wall"),
+                   p.boolean("tank.right_wall"), layers, wall_layers, l0);
   } else if (info.type == "column") {
     const bool has_a = p.given("column.aspect_ratio"), has_L = p.given("column.length"),
                has_H = p.given("column.height");
@@ -306,11 +357,10 @@ BuiltCase<D> build_case(const CaseParams& p, ParticleSet<D>& ps) {
     add_fluid_block(ps, lo, hi, x_lo, l0, rho_g);
     top = H0;
     const double height = p.given("tank.height") ? p.number("tank.height") : 1.2 * H0;
-    add_tank_walls(ps, x_lo, nx, static_cast<int>(std::ceil(height / l0 - 1e-9)), nz,
-                   p.boolean("tank.left_wall"), p.boolean("tank.right_wall"), layers, wall_layers,
-                   l0);
+    add_tank_walls(ps, x_lo, nx, cells(height, l0), nz, p.boolean("tank.left_wall"),
+                   p.boolean("tank.right_wall"), layers, wall_layers, l0);
     if (lift || info.settle) {
-      const int ny_gate = static_cast<int>(std::ceil(1.1 * H0 / l0));
+      const int ny_gate = cells(1.1 * H0, l0);
       add_gate(ps, L0, +1, ny_gate, nz, layers, wall_layers, l0);
       if (info.symmetric) add_gate(ps, -L0, -1, ny_gate, nz, layers, wall_layers, l0);
       if (lift) {
@@ -378,6 +428,20 @@ BuiltCase<D> build_case(const CaseParams& p, ParticleSet<D>& ps) {
     s.domain.hi[0] = x_hi;
   }
   return bc;
+}
+
+template <int D>
+BuiltCase<D> build_case(const CaseParams& p, ParticleSet<D>& ps) {
+  try {
+    return build_case_unchecked(p, ps);
+  } catch (const TooManyParticles& e) {
+    ps.resize(0);
+    p.fail("numerics.spacing",
+           fmt::format("the case would hold at least {:.3g} particles; this machine's memory "
+                       "({:.1f} GiB) holds about {:.3g} (at {:.0f} bytes each)",
+                       e.sites, max_particles() * bytes_per_particle_budget / 1073741824.0,
+                       max_particles(), bytes_per_particle_budget));
+  }
 }
 
 template <int D>

@@ -67,19 +67,25 @@ class StopSignalGuard {
   struct sigaction old_term_ {};
 };
 
-// First time after the peak from which the kinetic energy stays below fraction * peak.
-double stop_time(const std::vector<double>& t, const std::vector<double>& ke, double fraction) {
-  if (t.empty()) return 0.0;
-  std::size_t peak = 0;
-  for (std::size_t i = 0; i < ke.size(); ++i)
-    if (ke[i] > ke[peak]) peak = i;
-  const double limit = fraction * ke[peak];
-  std::size_t last_above = peak;
-  for (std::size_t i = peak; i < ke.size(); ++i)
-    if (ke[i] >= limit) last_above = i;
-  if (last_above + 1 >= t.size()) return std::nan("");  // still moving at the end
-  return t[last_above + 1];
-}
+// The stop time, followed step by step without keeping the history (memory stays flat on long
+// runs): the first time after the kinetic-energy peak from which the energy stays below
+// fraction * peak; NaN while it is still above.
+struct StopTime {
+  double fraction = 1e-3;
+  double peak = -1.0;  // largest kinetic energy so far
+  double stop = std::nan("");
+
+  void add(double t, double ke) {
+    if (ke > peak) {
+      peak = ke;
+      stop = std::nan("");
+    } else if (ke >= fraction * peak) {
+      stop = std::nan("");
+    } else if (std::isnan(stop)) {
+      stop = t;  // the first sample below after the last one above
+    }
+  }
+};
 
 // What the run loop carries from step to step besides the particles and the solver's clock;
 // all of it goes into the checkpoint.
@@ -89,7 +95,7 @@ struct LoopState {
   double wall_seconds = 0.0;  // before this invocation (a restarted run)
   double loop_seconds = 0.0;  // of the time loop, before this invocation
   long frame = 0, next_profile = 0, series_rows = 0;
-  std::vector<double> t_hist, ke_hist;  // every step, for the stop time
+  StopTime stop;
   // Wall s per solver phase, then output (frames, series, profiles, checkpoints) and the
   // per-step backup of the state for retries.
   std::vector<double> phase_seconds = std::vector<double>(phase_count + 2, 0.0);
@@ -102,8 +108,7 @@ struct LoopState {
     c.ints["run/frame"] = {static_cast<std::int32_t>(frame)};
     c.ints["run/next_profile"] = {static_cast<std::int32_t>(next_profile)};
     c.ints["run/series_rows"] = {static_cast<std::int32_t>(series_rows)};
-    c.reals["run/t_hist"] = t_hist;
-    c.reals["run/ke_hist"] = ke_hist;
+    c.reals["run/stop_time"] = {stop.peak, stop.stop};
     c.reals["run/phase_seconds"] = phase_seconds;
   }
   void load(const Checkpoint& c) {
@@ -119,8 +124,10 @@ struct LoopState {
     frame = c.integer("run/frame");
     next_profile = c.integer("run/next_profile");
     series_rows = c.integer("run/series_rows");
-    t_hist = c.real_block("run/t_hist");
-    ke_hist = c.real_block("run/ke_hist");
+    const auto& k_stop = c.real_block("run/stop_time");
+    if (k_stop.size() != 2) throw CheckpointError(c.source.string() + ": malformed stop time");
+    stop.peak = k_stop[0];
+    stop.stop = k_stop[1];
     phase_seconds = c.real_block("run/phase_seconds");
     if (phase_seconds.size() != phase_count + 2)
       throw CheckpointError(c.source.string() + ": malformed phase timings");
@@ -321,8 +328,7 @@ nlohmann::json run(const CaseParams& params, const RunOptions& opt, const fs::pa
     solver.refresh_diagnostics();
     write_frame();
     record(solver.dt());
-    st.t_hist.push_back(0.0);
-    st.ke_hist.push_back(fm.kinetic_energy);
+    st.stop.add(0.0, fm.kinetic_energy);
   }
 
   long steps_here = 0;
@@ -375,8 +381,7 @@ nlohmann::json run(const CaseParams& params, const RunOptions& opt, const fs::pa
     st.ppe_iterations += solver.last_stats().ppe_iterations;
     st.viscosity_iterations += solver.last_stats().viscosity_iterations;
     fm = measure_flow(ps, info, density);
-    st.t_hist.push_back(solver.time());
-    st.ke_hist.push_back(fm.kinetic_energy);
+    st.stop.add(solver.time(), fm.kinetic_energy);
     const auto output0 = Clock::now();
     if (static_cast<long>(st.steps) % info.timeseries_every == 0) record(dt);
     if (static_cast<std::size_t>(st.next_profile) < info.profile_times.size() &&
@@ -452,7 +457,7 @@ nlohmann::json run(const CaseParams& params, const RunOptions& opt, const fs::pa
     j["runout"] = (fm.front - info.L0) / info.L0;
     j["final_height_m"] = fm.height;
     j["final_height_over_L0"] = fm.height / info.L0;
-    const double ts = stop_time(st.t_hist, st.ke_hist, 1e-3);
+    const double ts = st.stop.stop;
     j["stop_time_s"] = std::isnan(ts) ? nlohmann::json(nullptr) : nlohmann::json(ts);
     j["stop_time_star"] = std::isnan(ts) ? nlohmann::json(nullptr) : nlohmann::json(ts / t_ref);
     j["time_unit_s"] = t_ref;

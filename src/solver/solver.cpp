@@ -284,7 +284,7 @@ void Solver<D>::predict_velocity() {
   for (int a = 0; a < D; ++a) {
     for (std::size_t i = 0; i < n; ++i)
       if (row_of_[i] >= 0) sol_[row_of_[i]] = u[i][a];
-    check_finite_rhs(b[static_cast<std::size_t>(a)], "viscosity solve");
+    check_finite_system(viscous_, b[static_cast<std::size_t>(a)], "viscosity solve");
     const SolveStats st = viscous_.solve_prepared(
         b[static_cast<std::size_t>(a)], sol_, s_.viscosity_tolerance, s_.viscosity_max_iterations);
     stats_.viscosity_iterations += st.iterations;
@@ -486,7 +486,7 @@ void Solver<D>::solve_pressure() {
               (s_.source == PpeSource::mixed ? s_.compressibility * rho / (dt * dt) * p[i] : 0.0);
     sol_[r] = p[i];  // warm start from the last pressure
   }
-  check_finite_rhs(rhs_, "pressure Poisson solve");
+  check_finite_system(ppe_, rhs_, "pressure Poisson solve");
   stats_.phase_seconds[phase_ppe_assembly] += seconds_since(assembly_start);
   SolveStats st;
   timed(phase_ppe_solve, [&] {
@@ -613,16 +613,29 @@ std::string Solver<D>::first_non_finite() const {
 }
 
 template <int D>
-void Solver<D>::check_finite_rhs(const Eigen::VectorXd& b, const char* solve) const {
-  if (b.allFinite()) return;
+void Solver<D>::check_finite_system(const SpdSystem& system, const Eigen::VectorXd& b,
+                                    const char* solve) const {
+  const SparseMatrix& A = system.matrix();
+  const bool matrix_finite =
+      Eigen::Map<const Eigen::VectorXd>(A.valuePtr(), A.nonZeros()).allFinite();
+  if (matrix_finite && b.allFinite()) return;
+  // The particle of the first row with a NaN or Inf (coincident particles give an infinite
+  // weight in the matrix; a NaN in the state reaches the right-hand side).
+  const auto row_bad = [&](int r) {
+    if (!std::isfinite(b[r])) return true;
+    for (int k = A.outerIndexPtr()[r]; k < A.outerIndexPtr()[r + 1]; ++k)
+      if (!std::isfinite(A.valuePtr()[k])) return true;
+    return false;
+  };
   const auto& id = ps_.integer("id");
   std::size_t at = 0;
-  while (at < ps_.size() && !(row_of_[at] >= 0 && !std::isfinite(b[row_of_[at]]))) ++at;
+  while (at < ps_.size() && !(row_of_[at] >= 0 && row_bad(row_of_[at]))) ++at;
   const std::string cause = first_non_finite();
-  throw StepFailure(fmt::format(
-      "non-finite right-hand side of the {} at particle {} at {} at t = {:.6g} s{}", solve,
-      at < ps_.size() ? id[at] : -1, at < ps_.size() ? where(ps_.position()[at]) : "?", time_,
-      cause.empty() ? "" : "; first non-finite field: " + cause));
+  throw StepFailure(
+      fmt::format("non-finite {} of the {} at particle {} at {} at t = {:.6g} s{}",
+                  matrix_finite ? "right-hand side" : "matrix (coincident particles?)", solve,
+                  at < ps_.size() ? id[at] : -1, at < ps_.size() ? where(ps_.position()[at]) : "?",
+                  time_, cause.empty() ? "" : "; first non-finite field: " + cause));
 }
 
 template <int D>

@@ -103,9 +103,10 @@ class Solver {
   // The first non-finite value of any registered field of a fluid particle, as "velocity of
   // particle 12 at (x, y) m"; empty when every value is finite.
   std::string first_non_finite() const;
-  // Stops a solve before it starts when its right-hand side holds a NaN or Inf, naming the
-  // particle of the first such row and the first non-finite field.
-  void check_finite_rhs(const Eigen::VectorXd& b, const char* solve) const;
+  // Stops a solve before it starts when its matrix or right-hand side holds a NaN or Inf, naming
+  // the particle of the first such row and the first non-finite field.
+  void check_finite_system(const SpdSystem& system, const Eigen::VectorXd& b,
+                           const char* solve) const;
 
   ParticleSet<D>& ps_;
   SolverSettings<D> s_;

@@ -1,0 +1,21 @@
+#!/usr/bin/env bash
+# Runs every command of the sh blocks of docs/tutorial.md, as written and in order, from the
+# repository root; stops at the first that fails. Then checks that the files the tutorial
+# promises exist.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+mapfile -t commands < <(awk '/^```sh$/ {in_block = 1; next} /^```$/ {in_block = 0} in_block' docs/tutorial.md)
+for c in "${commands[@]}"; do
+  echo "+ $c" >&2
+  bash -c "$c" >/tmp/granmps_tutorial_step.log 2>&1 || {
+    cat /tmp/granmps_tutorial_step.log >&2
+    echo "tutorial command failed: $c" >&2
+    exit 1
+  }
+done
+for f in runs/tutorial_a5/summary.json runs/tutorial_a5/frames.pvd runs/tutorial_a5/plots/front_height.png \
+         runs/tutorial_sweep/sweep.csv runs/tutorial_sweep/sweep.png; do
+  [ -s "$f" ] || { echo "tutorial: $f is missing" >&2; exit 1; }
+done
+ls runs/tutorial_a5/pictures/speed_*.png >/dev/null
+echo "tutorial: ${#commands[@]} commands ran as written" >&2
