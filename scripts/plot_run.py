@@ -219,29 +219,64 @@ def plot_kinetic_energy(run_dir, summary, series, out):
     plt.close(fig)
 
 
+def profile_title(stem):
+    """'section_x1.5_t2' -> 'vertical section x = 1.5 L0, t = 2 sqrt(H0/g)'."""
+    parts = stem.split("_")
+    try:
+        where, when = parts[1], parts[2]
+        if parts[0] == "section":
+            return f"vertical section x = {where[1:]} L0, t = {when[1:]} sqrt(H0/g)"
+        return f"horizontal line y = {where[1:]} L0, t = {when[1:]} sqrt(H0/g)"
+    except IndexError:
+        return stem
+
+
 def plot_profile(csv_path, out):
-    """Every numeric column against the first, one panel per unit so that each y axis has one."""
+    """The profile's quantities against position, one panel per unit. On a vertical section the
+    height is the vertical axis (the way velocity profiles are drawn); on a horizontal line x is
+    the horizontal axis. The normalised coordinate and the bin counts are not drawn."""
     columns = read_csv(csv_path)
     names = list(columns)
     x_name = names[0]
     x = columns[x_name]
     groups = {}
     for name in names[1:]:
+        if name.endswith("_over_L0") or name == "particles":
+            continue
         if np.isfinite(columns[name]).any():
             groups.setdefault(split_unit(name)[1], []).append(name)
     if not groups or not np.isfinite(x).any():
         print(f"plot_run.py: {csv_path}: no numeric columns; skipped", file=sys.stderr)
         return False
-    fig, axes = plt.subplots(len(groups), 1, sharex=True, squeeze=False,
-                             figsize=(8, 2.0 + 2.6 * len(groups)), constrained_layout=True)
-    for ax, (unit, members) in zip(axes[:, 0], groups.items()):
+    vertical = x_name.startswith("y")
+    if vertical:
+        fig, axes = plt.subplots(1, len(groups), sharey=True, squeeze=False,
+                                 figsize=(3.2 + 3.2 * len(groups), 5), constrained_layout=True)
+        panels = axes[0, :]
+    else:
+        fig, axes = plt.subplots(len(groups), 1, sharex=True, squeeze=False,
+                                 figsize=(8, 2.0 + 2.6 * len(groups)), constrained_layout=True)
+        panels = axes[:, 0]
+    for ax, (unit, members) in zip(panels, groups.items()):
+        label = ", ".join(split_unit(n)[0] for n in members) + f" ({unit})"
         for name in members:
-            ax.plot(x, columns[name], ".-", label=split_unit(name)[0])
-        ax.set_ylabel(", ".join(split_unit(n)[0] for n in members) + f" ({unit})")
+            if vertical:
+                ax.plot(columns[name], x, ".-", label=split_unit(name)[0])
+            else:
+                ax.plot(x, columns[name], ".-", label=split_unit(name)[0])
+        if vertical:
+            ax.set_xlabel(label)
+            ax.axvline(0.0, color="0.6", lw=0.8)
+        else:
+            ax.set_ylabel(label)
+            ax.axhline(0.0, color="0.6", lw=0.8)
         ax.grid(alpha=0.3)
         ax.legend()
-    axes[-1, 0].set_xlabel(axis_label(x_name))
-    fig.suptitle(f"profile {csv_path.stem}")
+    if vertical:
+        panels[0].set_ylabel(axis_label(x_name))
+    else:
+        panels[-1].set_xlabel(axis_label(x_name))
+    fig.suptitle(profile_title(csv_path.stem))
     fig.savefig(out, dpi=120)
     plt.close(fig)
     return True
