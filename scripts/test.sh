@@ -10,12 +10,16 @@ cmake --build --preset release -j2
 ctest --preset release --output-on-failure -j2
 
 # Sanitizers: the unit tests, without the whole-simulation runs (10-20x slower under ASan; the
-# release build above runs them).
+# release build above runs them). The solver tests that use hypre's AMG initialise Open MPI,
+# whose plugins keep allocations until exit (unloaded, so unsymbolisable for suppressions): those
+# run with leak detection off, everything else with it on.
 cmake --preset asan
 cmake --build --preset asan -j2
-ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 LSAN_OPTIONS=suppressions="$PWD/tests/lsan.supp" \
-UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 OMP_NUM_THREADS=2 \
-  build/asan/granmps_tests --gtest_brief=1 \
-  --gtest_filter='-*Validation*:Reliability.*:Retry.Absurd*:Retry.StepThat*:Commands.Sweep*'
+whole_runs='*Validation*:Reliability.*:Retry.Absurd*:Retry.StepThat*:Commands.Sweep*'
+uses_mpi='*Ppe.Every*:*Ppe.WarmStart*:*Ppe.Prepared*'
+export UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 OMP_NUM_THREADS=2
+ASAN_OPTIONS=detect_leaks=1 build/asan/granmps_tests --gtest_brief=1 \
+  --gtest_filter="-$whole_runs:$uses_mpi"
+ASAN_OPTIONS=detect_leaks=0 build/asan/granmps_tests --gtest_brief=1 --gtest_filter="$uses_mpi"
 
 scripts/fuzz.sh

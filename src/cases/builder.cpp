@@ -196,6 +196,7 @@ BuiltCase<D> build_case_unchecked(const CaseParams& p, ParticleSet<D>& ps) {
   s.neighbor_skin = p.number("numerics.neighbor_skin");
   s.courant = p.number("numerics.courant");
   s.courant_limit = p.number("numerics.courant_limit");
+  s.remove_escaped = p.string("numerics.escaped_particles") == "remove";
   s.force_number = p.number("numerics.force_number");
   s.dt_max = p.number("numerics.dt_max");
   s.dt_initial = p.number("numerics.dt_initial");

@@ -180,6 +180,9 @@ std::vector<KeySpec> make_keys() {
   k.push_back(num("numerics.surface_count_ratio", "", 0.85, 0.0, 1.0,
                   "surface if the neighbour count < ratio times the lattice count", true));
   k.push_back(flag("numerics.collision", true, "collision model for close approaching pairs"));
+  k.push_back(choice("numerics.escaped_particles", "fail", {"fail", "remove"},
+                     "a material particle that leaves the domain stops the run (fail), or is "
+                     "removed and counted (remove, as weakly compressible SPH codes do)"));
   k.push_back(num("numerics.collision_distance", "l0", 0.7, 0.0, 1.0,
                   "pairs closer than this collide", true));
   k.push_back(

@@ -90,7 +90,7 @@ struct StopTime {
 // What the run loop carries from step to step besides the particles and the solver's clock;
 // all of it goes into the checkpoint.
 struct LoopState {
-  double steps = 0, ppe_iterations = 0, viscosity_iterations = 0, retried_steps = 0;
+  double steps = 0, ppe_iterations = 0, viscosity_iterations = 0, retried_steps = 0, escaped = 0;
   double next_output = 0.0;   // s
   double wall_seconds = 0.0;  // before this invocation (a restarted run)
   double loop_seconds = 0.0;  // of the time loop, before this invocation
@@ -101,7 +101,7 @@ struct LoopState {
   std::vector<double> phase_seconds = std::vector<double>(phase_count + 2, 0.0);
 
   void store(Checkpoint& c) const {
-    c.reals["run/counters"] = {steps, ppe_iterations, viscosity_iterations, retried_steps};
+    c.reals["run/counters"] = {steps, ppe_iterations, viscosity_iterations, retried_steps, escaped};
     c.reals["run/next_output"] = {next_output};
     c.reals["run/wall_seconds"] = {wall_seconds};
     c.reals["run/loop_seconds"] = {loop_seconds};
@@ -113,11 +113,12 @@ struct LoopState {
   }
   void load(const Checkpoint& c) {
     const auto& k = c.real_block("run/counters");
-    if (k.size() != 4) throw CheckpointError(c.source.string() + ": malformed run counters");
+    if (k.size() != 5) throw CheckpointError(c.source.string() + ": malformed run counters");
     steps = k[0];
     ppe_iterations = k[1];
     viscosity_iterations = k[2];
     retried_steps = k[3];
+    escaped = k[4];
     next_output = c.real("run/next_output");
     wall_seconds = c.real("run/wall_seconds");
     loop_seconds = c.real("run/loop_seconds");
@@ -380,6 +381,14 @@ nlohmann::json run(const CaseParams& params, const RunOptions& opt, const fs::pa
     ++steps_here;
     st.ppe_iterations += solver.last_stats().ppe_iterations;
     st.viscosity_iterations += solver.last_stats().viscosity_iterations;
+    if (solver.last_stats().escaped > 0) {
+      st.escaped += solver.last_stats().escaped;
+      progress.warn(fmt::format(
+          "t = {:.6g} s: {} particle{} left the domain and {} removed "
+          "({:.0f} so far)",
+          solver.time(), solver.last_stats().escaped, solver.last_stats().escaped == 1 ? "" : "s",
+          solver.last_stats().escaped == 1 ? "was" : "were", st.escaped));
+    }
     fm = measure_flow(ps, info, density);
     st.stop.add(solver.time(), fm.kinetic_energy);
     const auto output0 = Clock::now();
@@ -424,6 +433,7 @@ nlohmann::json run(const CaseParams& params, const RunOptions& opt, const fs::pa
   j["spacing_m"] = info.spacing;
   j["steps"] = st.steps;
   j["retried_steps"] = st.retried_steps;
+  j["escaped_particles"] = st.escaped;
   j["threads"] = threads;
   j["simulated_seconds"] = solver.time();
   j["wall_seconds"] = wall;

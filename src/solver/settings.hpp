@@ -33,6 +33,7 @@ struct SolverSettings {
 
   double courant = 0.2;
   double courant_limit = 1.0;           // a step with u_max dt / l0 above this fails
+  bool remove_escaped = false;          // remove material that leaves the domain, not fail
   double force_number = 0.025;          // dt <= force_number sqrt(l0/|g|)
   double dt_max = 1e-2, dt_min = 1e-9;  // s
   double dt_initial = 0.0;              // s; 0 = from the limits above

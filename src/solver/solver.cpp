@@ -95,7 +95,10 @@ void Solver<D>::step() {
   if (s_.shifting > 0.0)
     timed(phase_advection, [&] { shift(); });  // particle shifting: keeps the distribution regular
   time_ += dt_;
-  timed(phase_correction, [&] { check_state(); });
+  timed(phase_correction, [&] {
+    if (s_.remove_escaped) remove_escaped();
+    check_state();
+  });
   dt_ = stable_dt();  // 8. next dt
 }
 
@@ -636,6 +639,23 @@ void Solver<D>::check_finite_system(const SpdSystem& system, const Eigen::Vector
                   matrix_finite ? "right-hand side" : "matrix (coincident particles?)", solve,
                   at < ps_.size() ? id[at] : -1, at < ps_.size() ? where(ps_.position()[at]) : "?",
                   time_, cause.empty() ? "" : "; first non-finite field: " + cause));
+}
+
+template <int D>
+void Solver<D>::remove_escaped() {
+  const auto& x = ps_.position();
+  const auto& kind = ps_.kind();
+  std::vector<std::uint32_t> keep;
+  keep.reserve(ps_.size());
+  for (std::size_t i = 0; i < ps_.size(); ++i) {
+    bool inside = true;
+    for (int k = 0; k < D; ++k)
+      if (!s_.domain.periodic[k])
+        inside = inside && x[i][k] >= s_.domain.lo[k] && x[i][k] <= s_.domain.hi[k];
+    if (inside || !is_fluid(kind[i])) keep.push_back(static_cast<std::uint32_t>(i));
+  }
+  stats_.escaped = static_cast<int>(ps_.size() - keep.size());
+  if (stats_.escaped > 0) ps_.permute(keep);
 }
 
 template <int D>

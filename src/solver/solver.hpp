@@ -48,6 +48,7 @@ struct StepStats {
   int surface_particles = 0;
   int pinned_clusters = 0;
   int collisions = 0;
+  int escaped = 0;  // material particles removed after leaving the domain (remove_escaped)
   std::array<double, phase_count> phase_seconds{};  // wall s of this step per phase
 };
 
@@ -92,6 +93,7 @@ class Solver {
   void move_walls();
   void shift();
   void check_state() const;
+  void remove_escaped();
   // Runs one phase of the step and adds its wall time to stats_.phase_seconds.
   template <typename F>
   void timed(Phase phase, F&& f) {
