@@ -11,10 +11,10 @@ namespace granmps {
 
 namespace {
 
-constexpr double bytes_per_particle_budget = 2048.0;
+constexpr double bytes_per_particle_budget = 2500.0;
 
 // The largest particle count this machine can hold: its memory over the measured peak per
-// particle (about 1.4 KB at 1e6 particles in 2D, `granmps bench`), with room to spare, and
+// particle (1.7 KB with Jacobi, 2.3 KB with AMG at 1e6 particles in 2D, `granmps bench`), and
 // never beyond the 32-bit particle ids.
 double max_particles() {
   const double memory = static_cast<double>(::sysconf(_SC_PHYS_PAGES)) *
@@ -223,9 +223,10 @@ BuiltCase<D> build_case_unchecked(const CaseParams& p, ParticleSet<D>& ps) {
   s.viscosity_max_iterations = static_cast<int>(p.integer("numerics.viscosity_max_iterations"));
   const auto preconditioner = [&](const char* key) {
     const std::string& pc = p.string(key);
-    return pc == "ichol" ? Preconditioner::ichol
-           : pc == "amg" ? Preconditioner::amg
-                         : Preconditioner::jacobi;
+    return pc == "ichol"    ? Preconditioner::ichol
+           : pc == "amg"    ? Preconditioner::amg
+           : pc == "jacobi" ? Preconditioner::jacobi
+                            : Preconditioner::automatic;
   };
   s.preconditioner = preconditioner("numerics.preconditioner");
   s.viscosity_preconditioner = preconditioner("numerics.viscosity_preconditioner");

@@ -144,6 +144,8 @@ void SpdSystem::set_row_sizes(const std::vector<int>& sizes) {
 }
 
 void SpdSystem::prepare(Preconditioner pc) {
+  if (pc == Preconditioner::automatic)
+    pc = A_.rows() > amg_threshold ? Preconditioner::amg : Preconditioner::jacobi;
   prepared_ = pc;
   if (pc == Preconditioner::jacobi) {
     cg_jacobi_.compute(A_);

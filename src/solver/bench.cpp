@@ -26,7 +26,7 @@ struct BenchRun {
   fs::path case_file;
   std::vector<std::string> sets;
   int threads = 0;
-  std::string preconditioner = "jacobi";
+  std::string preconditioner = "auto";  // the default of the case files
 };
 
 std::string slurp(const fs::path& file) {

@@ -11,7 +11,11 @@ namespace granmps {
 
 enum class ViscosityScheme { implicit, explicit_ };
 enum class PpeSource { mixed, pnd };
-enum class Preconditioner { jacobi, ichol, amg };
+// auto: Jacobi up to amg_threshold unknowns, BoomerAMG above (chosen by `granmps bench`: Jacobi
+// is faster at 1e4 particles, AMG 1.4x faster at 1e5 and 2.8x at 1e6, with an iteration count
+// that does not grow with N).
+enum class Preconditioner { jacobi, ichol, amg, automatic };
+inline constexpr int amg_threshold = 40000;
 enum class WallFriction { no_slip, coulomb };
 
 // A wall group moves with a prescribed velocity between start and stop times (a lifted gate).
