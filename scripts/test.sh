@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # The test command: installs the Debian 12 packages, builds the release preset and runs the whole
 # suite; then the unit tests again under AddressSanitizer + UndefinedBehaviorSanitizer, and the
-# case parser under libFuzzer for a bounded time (FUZZ_SECONDS, default 60).
+# case parser under libFuzzer for a bounded time (FUZZ_SECONDS, default 60), and the commands of
+# docs/tutorial.md as written.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 scripts/install_deps.sh
@@ -23,3 +24,6 @@ ASAN_OPTIONS=detect_leaks=1 build/asan/granmps_tests --gtest_brief=1 \
 ASAN_OPTIONS=detect_leaks=0 build/asan/granmps_tests --gtest_brief=1 --gtest_filter="$uses_mpi"
 
 scripts/fuzz.sh
+
+# The tutorial, as written (docs/tutorial.md).
+scripts/run_tutorial.sh

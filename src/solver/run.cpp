@@ -191,13 +191,11 @@ class Progress {
   }
 
  private:
-  static std::string eta_text(double s) {
-    if (s >= 3600.0)
-      return fmt::format("{:.0f} h {:02.0f} min", std::floor(s / 3600.0),
-                         std::floor(std::fmod(s, 3600.0) / 60.0));
-    if (s >= 60.0)
-      return fmt::format("{:.0f} min {:02.0f} s", std::floor(s / 60.0), std::fmod(s, 60.0));
-    return fmt::format("{:.0f} s", s);
+  static std::string eta_text(double seconds) {
+    const long s = std::lround(seconds);
+    if (s >= 3600) return fmt::format("{} h {:02} min", s / 3600, (s % 3600) / 60);
+    if (s >= 60) return fmt::format("{} min {:02} s", s / 60, s % 60);
+    return fmt::format("{} s", s);
   }
   bool quiet_, tty_ = false, bar_shown_ = false;
   double interval_;
