@@ -200,8 +200,18 @@ BuiltCase<D> build_case_unchecked(const CaseParams& p, ParticleSet<D>& ps) {
   s.force_number = p.number("numerics.force_number");
   s.dt_max = p.number("numerics.dt_max");
   s.dt_initial = p.number("numerics.dt_initial");
-  s.viscosity_scheme = p.string("numerics.viscosity") == "implicit" ? ViscosityScheme::implicit
-                                                                    : ViscosityScheme::explicit_;
+  // auto: explicit where its limit 0.2 rho l0^2 / eta_max never binds (water: 20 s at l0 = 1 cm,
+  // against the force-number limit of 8e-4 s), so that no solve is spent on a negligible term;
+  // implicit otherwise (a granular core, eta_max = 1e4 Pa s: 2e-6 s).
+  const std::string& viscosity = p.string("numerics.viscosity");
+  const double explicit_limit = 0.2 * s.density * l0 * l0 / bc.rheology->max_viscosity();
+  double g2 = 0.0;
+  for (double c : p.numbers("gravity.vector")) g2 += c * c;
+  const double force_limit = g2 > 0.0 ? s.force_number * std::sqrt(l0 / std::sqrt(g2)) : s.dt_max;
+  s.viscosity_scheme = viscosity == "implicit" ? ViscosityScheme::implicit
+                       : viscosity == "explicit" || explicit_limit >= force_limit
+                           ? ViscosityScheme::explicit_
+                           : ViscosityScheme::implicit;
   s.corrected_velocity_gradient = p.boolean("numerics.corrected_velocity_gradient");
   s.gradient_form = p.string("numerics.gradient") == "cmps"        ? GradientForm::cmps
                     : p.string("numerics.gradient") == "corrected" ? GradientForm::corrected

@@ -158,8 +158,9 @@ std::vector<KeySpec> make_keys() {
   k.push_back(pos("numerics.dt_max", "s", 1.0e-2, "largest time step"));
   k.push_back(
       num("numerics.dt_initial", "s", 0.0, 0.0, inf, "first time step; 0: from the limits"));
-  k.push_back(choice("numerics.viscosity", "implicit", {"implicit", "explicit"},
-                     "viscous term implicit (SPD solve) or explicit (dt <= 0.2 rho l0^2/eta_max)"));
+  k.push_back(choice("numerics.viscosity", "auto", {"auto", "implicit", "explicit"},
+                     "viscous term implicit (SPD solve) or explicit (dt <= 0.2 rho l0^2/eta_max); "
+                     "auto: explicit where that limit never binds (water), implicit otherwise"));
   k.push_back(flag("numerics.corrected_velocity_gradient", true,
                    "velocity gradient with the corrective matrix (exact for linear fields)"));
   k.push_back(choice("numerics.gradient", "corrected", {"minimum", "cmps", "corrected"},
