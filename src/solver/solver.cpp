@@ -599,15 +599,18 @@ std::string Solver<D>::first_non_finite() const {
   const auto describe = [&](const std::string& field, std::size_t i) {
     return fmt::format("{} of particle {} at {}", field, id[i], where(x[i]));
   };
-  // Position and velocity first: they are where a NaN starts; derived fields follow them.
-  for (const auto& f : ps_.vectors()) {
-    const auto finite = [&](std::size_t k) {
+  // Velocity first, then the other vectors (position: x + dt u carries a NaN of u into x), then
+  // the scalars derived from them: the first field named is where the NaN started.
+  const auto first_bad_vector = [&](const std::vector<Vec<D>>& v) {
+    return first_bad([&](std::size_t k) {
       for (int c = 0; c < D; ++c)
-        if (!std::isfinite(f.data[k][c])) return false;
+        if (!std::isfinite(v[k][c])) return false;
       return true;
-    };
-    if (const std::size_t i = first_bad(finite); i < n) return describe(f.name, i);
-  }
+    });
+  };
+  if (const std::size_t i = first_bad_vector(ps_.velocity()); i < n) return describe("velocity", i);
+  for (const auto& f : ps_.vectors())
+    if (const std::size_t i = first_bad_vector(f.data); i < n) return describe(f.name, i);
   for (const auto& f : ps_.scalars())
     if (const std::size_t i = first_bad([&](std::size_t k) { return std::isfinite(f.data[k]); });
         i < n)
@@ -634,11 +637,13 @@ void Solver<D>::check_finite_system(const SpdSystem& system, const Eigen::Vector
   std::size_t at = 0;
   while (at < ps_.size() && !(row_of_[at] >= 0 && row_bad(row_of_[at]))) ++at;
   const std::string cause = first_non_finite();
-  throw StepFailure(
-      fmt::format("non-finite {} of the {} at particle {} at {} at t = {:.6g} s{}",
-                  matrix_finite ? "right-hand side" : "matrix (coincident particles?)", solve,
-                  at < ps_.size() ? id[at] : -1, at < ps_.size() ? where(ps_.position()[at]) : "?",
-                  time_, cause.empty() ? "" : "; first non-finite field: " + cause));
+  throw StepFailure(fmt::format("non-finite {} of the {} at particle {} at {} at t = {:.6g} s{}",
+                                matrix_finite   ? "right-hand side"
+                                : cause.empty() ? "matrix (coincident particles?)"
+                                                : "matrix",
+                                solve, at < ps_.size() ? id[at] : -1,
+                                at < ps_.size() ? where(ps_.position()[at]) : "?", time_,
+                                cause.empty() ? "" : "; first non-finite field: " + cause));
 }
 
 template <int D>
