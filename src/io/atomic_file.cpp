@@ -1,5 +1,7 @@
 #include "io/atomic_file.hpp"
 
+#include <sstream>
+
 #include <fstream>
 #include <stdexcept>
 #include <system_error>
@@ -48,6 +50,15 @@ void write_text_atomically(const std::filesystem::path& file, const std::string&
   write_file_atomically(file, [&](std::ostream& out) {
     out.write(text.data(), static_cast<std::streamsize>(text.size()));
   });
+}
+
+std::string read_file(const std::filesystem::path& file) {
+  std::ifstream in(file, std::ios::binary);
+  if (!in) throw std::runtime_error(file.string() + ": cannot open for reading");
+  std::ostringstream s;
+  s << in.rdbuf();
+  if (in.bad()) throw std::runtime_error(file.string() + ": read error");
+  return std::move(s).str();
 }
 
 }  // namespace granmps

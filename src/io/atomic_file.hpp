@@ -16,4 +16,8 @@ void write_file_atomically(const std::filesystem::path& file,
 
 void write_text_atomically(const std::filesystem::path& file, const std::string& text);
 
+// The whole content of a file (binary-safe). Throws std::runtime_error "FILE: cannot open for
+// reading" or "FILE: read error".
+std::string read_file(const std::filesystem::path& file);
+
 }  // namespace granmps

@@ -5,8 +5,6 @@
 #include <unistd.h>
 
 #include <cstring>
-#include <fstream>
-#include <iterator>
 
 #include "io/atomic_file.hpp"
 
@@ -131,9 +129,12 @@ void write_checkpoint(const std::filesystem::path& file, const Checkpoint& c) {
 }
 
 Checkpoint read_checkpoint(const std::filesystem::path& file) {
-  std::ifstream in(file, std::ios::binary);
-  if (!in.is_open()) throw CheckpointError(file.string() + ": cannot open the checkpoint");
-  const std::string buf((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  std::string buf;
+  try {
+    buf = read_file(file);
+  } catch (const std::runtime_error& e) {
+    throw CheckpointError(e.what());
+  }
   const std::size_t head_size = sizeof(magic) + 4 + 4 + 8;
   if (buf.size() < head_size || std::memcmp(buf.data(), magic, sizeof(magic)) != 0)
     throw CheckpointError(file.string() + ": not a granmps checkpoint");

@@ -1,5 +1,7 @@
 #include "io/vtu_reader.hpp"
 
+#include "io/atomic_file.hpp"
+
 #include <bit>
 #include <charconv>
 #include <cstdint>
@@ -24,15 +26,6 @@ namespace fs = std::filesystem;
 
 [[noreturn]] void fail(const fs::path& file, std::string_view what) {
   throw std::runtime_error(fmt::format("{}: {}", file.string(), what));
-}
-
-std::string read_all(const fs::path& file) {
-  std::ifstream in(file, std::ios::binary);
-  if (!in) fail(file, "cannot open for reading");
-  std::ostringstream s;
-  s << in.rdbuf();
-  if (in.bad()) fail(file, "read error");
-  return std::move(s).str();
 }
 
 // Undoes xml_escape.
@@ -211,7 +204,7 @@ std::pair<std::vector<ArrayInfo>, std::size_t> parse_header(const fs::path& file
 }  // namespace
 
 VtuFrame read_vtu(const fs::path& file) {
-  const std::string text = read_all(file);
+  const std::string text = read_file(file);
   const std::string_view appended_tag = "<AppendedData encoding=\"raw\">";
   const std::size_t tag = text.find(appended_tag);
   if (tag == std::string::npos) fail(file, "no raw <AppendedData> section (truncated?)");
@@ -307,7 +300,7 @@ VtuFrame read_vtu(const fs::path& file) {
 }
 
 std::vector<std::pair<double, std::string>> read_pvd(const fs::path& file) {
-  const std::string text = read_all(file);
+  const std::string text = read_file(file);
   std::vector<std::pair<double, std::string>> entries;
   bool collection = false, closed = false;
   for (const Tag& t : scan_tags(file, text)) {

@@ -6,9 +6,7 @@
 
 #include <cmath>
 #include <filesystem>
-#include <fstream>
 #include <nlohmann/json.hpp>
-#include <sstream>
 #include <stdexcept>
 
 #include "io/atomic_file.hpp"
@@ -28,13 +26,6 @@ struct BenchRun {
   int threads = 0;
   std::string preconditioner = "auto";  // the default of the case files
 };
-
-std::string slurp(const fs::path& file) {
-  std::ifstream in(file);
-  std::ostringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
 
 // Runs one case in a child `granmps run` and returns its record: the summary's speed figures, the
 // phase shares and the child's peak resident memory.
@@ -56,7 +47,7 @@ nlohmann::json run_one(const BenchRun& b, const fs::path& dir) {
   if (run.status != 0)
     throw std::runtime_error(fmt::format("bench: the run {} failed (exit status {}); see {}",
                                          b.label, run.status, out.string()));
-  const nlohmann::json s = nlohmann::json::parse(slurp(out / "summary.json"));
+  const nlohmann::json s = nlohmann::json::parse(read_file(out / "summary.json"));
   nlohmann::json r;
   r["case"] = b.label;
   r["case_file"] = b.case_file.string();
@@ -128,42 +119,29 @@ int run_bench(const BenchOptions& opt) {
       {"column_5k", column,
        opt.quick ? std::vector<std::string>{"case.end_time=0.08"} : std::vector<std::string>{},
        threads});
-  // l0 = 1/k m with k = round(sqrt(N/2)): N = 2 k^2 water particles, and the tank and the column
-  // are whole numbers of spacings.
-  const auto spacing_for = [](double n) { return 1.0 / std::round(std::sqrt(n / 2.0)); };
-  // The size sweep: the same dam break (1 m x 2 m of water) at N = 2 m^2 / l0^2 particles, for a
-  // fixed number of steps from rest (dt is then the force-number limit 0.025 sqrt(l0/g)), without
-  // frames. Both preconditioners, to choose by measurement.
+  // A short dam break of about n water particles: l0 = 1/k m with k = round(sqrt(n/2)), so that
+  // N = 2 k^2 and the tank and the column are whole numbers of spacings; `steps` steps from rest
+  // (dt is then the force-number limit 0.025 sqrt(l0/g)), without frames or checkpoints.
+  const auto short_dambreak = [](double n, int steps) {
+    const double l0 = 1.0 / std::round(std::sqrt(n / 2.0));
+    const double end = steps * 0.025 * std::sqrt(l0 / 9.81);
+    return std::vector<std::string>{fmt::format("numerics.spacing={:.17g}", l0),
+                                    fmt::format("case.end_time={:.6g}", end),
+                                    fmt::format("output.interval={:.6g}", end), "output.vtu=false",
+                                    "output.checkpoint_wall_interval=0"};
+  };
+  // The size sweep with both preconditioners, to choose by measurement.
   const std::vector<double> sizes =
       opt.quick ? std::vector<double>{1e3, 1e4} : std::vector<double>{1e3, 1e4, 1e5, 1e6};
-  for (const std::string pc : {"jacobi", "amg"}) {
-    for (double n : sizes) {
-      const double l0 = spacing_for(n);
-      const int steps = n >= 1e6 ? 5 : 20;
-      const double end = steps * 0.025 * std::sqrt(l0 / 9.81);
-      runs.push_back(
-          {fmt::format("dambreak_N{:.0e}", n),
-           dambreak,
-           {fmt::format("numerics.spacing={:.17g}", l0), fmt::format("case.end_time={:.6g}", end),
-            fmt::format("output.interval={:.6g}", end), "output.vtu=false",
-            "output.checkpoint_wall_interval=0"},
-           threads,
-           pc});
-    }
-  }
+  for (const std::string pc : {"jacobi", "amg"})
+    for (double n : sizes)
+      runs.push_back({fmt::format("dambreak_N{:.0e}", n), dambreak,
+                      short_dambreak(n, n >= 1e6 ? 5 : 20), threads, pc});
   // The thread speed-up at about 1e5 particles.
   const double n_speedup = opt.quick ? 1e4 : 1e5;
-  for (int t : {1, 2}) {
-    const double l0 = spacing_for(n_speedup);
-    const double end = 20 * 0.025 * std::sqrt(l0 / 9.81);
-    runs.push_back(
-        {fmt::format("speedup_N{:.0e}_t{}", n_speedup, t),
-         dambreak,
-         {fmt::format("numerics.spacing={:.17g}", l0), fmt::format("case.end_time={:.6g}", end),
-          fmt::format("output.interval={:.6g}", end), "output.vtu=false",
-          "output.checkpoint_wall_interval=0"},
-         t});
-  }
+  for (int t : {1, 2})
+    runs.push_back({fmt::format("speedup_N{:.0e}_t{}", n_speedup, t), dambreak,
+                    short_dambreak(n_speedup, 20), t});
 
   const fs::path dir = fs::temp_directory_path() / fmt::format("granmps_bench_{}", ::getpid());
   fs::create_directories(dir);

@@ -610,7 +610,8 @@ std::string Solver<D>::first_non_finite() const {
   };
   if (const std::size_t i = first_bad_vector(ps_.velocity()); i < n) return describe("velocity", i);
   for (const auto& f : ps_.vectors())
-    if (const std::size_t i = first_bad_vector(f.data); i < n) return describe(f.name, i);
+    if (&f.data != &ps_.velocity())
+      if (const std::size_t i = first_bad_vector(f.data); i < n) return describe(f.name, i);
   for (const auto& f : ps_.scalars())
     if (const std::size_t i = first_bad([&](std::size_t k) { return std::isfinite(f.data[k]); });
         i < n)

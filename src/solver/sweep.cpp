@@ -5,7 +5,6 @@
 
 #include <cstdio>
 #include <filesystem>
-#include <fstream>
 #include <map>
 #include <nlohmann/json.hpp>
 #include <sstream>
@@ -119,8 +118,7 @@ int run_sweep(const SweepOptions& opt) {
   for (std::size_t i = 0; i < values.size(); ++i) {
     nlohmann::json s;
     try {
-      std::ifstream in(run_dirs[i] / "summary.json");
-      s = nlohmann::json::parse(in);
+      s = nlohmann::json::parse(read_file(run_dirs[i] / "summary.json"));
     } catch (const std::exception&) {
       s["status"] = "no summary";
     }
