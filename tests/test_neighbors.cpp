@@ -2,6 +2,7 @@
 // particles with and without a periodic x axis, including particles outside the non-periodic
 // sides (clamped into the edge cells) and pairs across the periodic seam.
 #include <gtest/gtest.h>
+#include <omp.h>
 
 #include <algorithm>
 #include <cstdint>
@@ -230,6 +231,46 @@ TEST(NeighborList, OtherFieldsFollowTheSort) {
     EXPECT_EQ(ps.velocity()[i][0], id);
     EXPECT_EQ(ps.velocity()[i][1], -id);
   }
+}
+
+// The solver's build: the particles are re-sorted only when more than disorder_limit of them sit
+// out of cell order. Either way the lists must be exact, and they must not depend on the number
+// of threads that built them (each thread lists its own block of particles).
+TEST(NeighborList, SortsWhenDisorderedAndListsDoNotDependOnThreads) {
+  std::mt19937 rng(20261214u);
+  Box<2> box;
+  box.hi = Vec<2>{{1.0, 0.5}};
+  const double radius = 0.04;
+  ParticleSet<2> ps;
+  fill_random(ps, box, 2000, 0.0, 0.0, rng);
+  NeighborList<2> list;
+  // Random insertion order: far more than 10% out of cell order, so the first build sorts.
+  list.build(ps, box, radius, NeighborList<2>::Sort::when_disordered);
+  const auto& ids = ps.integer("id");
+  std::size_t moved = 0;
+  for (std::size_t i = 0; i < ps.size(); ++i) moved += ids[i] != static_cast<int>(i) ? 1 : 0;
+  EXPECT_GT(moved, ps.size() / 2) << "a disordered set was not sorted";
+  // Now sorted: a second build leaves the order alone and is still exact.
+  const std::vector<std::int32_t> before(ids.begin(), ids.end());
+  list.build(ps, box, radius, NeighborList<2>::Sort::when_disordered);
+  EXPECT_EQ(std::vector<std::int32_t>(ids.begin(), ids.end()), before);
+
+  const auto lists_with = [&](int threads) {
+    const int saved = omp_get_max_threads();
+    omp_set_num_threads(threads);
+    NeighborList<2> l;
+    l.build(ps, box, radius, NeighborList<2>::Sort::never);
+    omp_set_num_threads(saved);
+    std::vector<std::vector<std::int32_t>> all(ps.size());
+    for (std::size_t i = 0; i < ps.size(); ++i) all[i].assign(l.begin(i), l.end(i));
+    return all;
+  };
+  // Sort::never lists are checked against brute force above; the lazy build's must equal them.
+  std::vector<std::vector<std::int32_t>> lazy(ps.size());
+  for (std::size_t i = 0; i < ps.size(); ++i) lazy[i].assign(list.begin(i), list.end(i));
+  const auto one = lists_with(1);
+  EXPECT_EQ(lazy, one);
+  EXPECT_EQ(one, lists_with(3));
 }
 
 TEST(NeighborList, InvalidInputsThrow) {

@@ -21,7 +21,7 @@ struct Neighborhood {
   void for_each(std::size_t i, double re, Keep&& keep, Visit&& visit) const {
     const double re2 = re * re;
     const Box<D>& box = list.box();
-    for (const std::int32_t* it = list.begin(i); it != list.end(i); ++it) {
+    for (const std::int32_t *it = list.begin(i), *last = list.end(i); it != last; ++it) {
       const auto j = static_cast<std::size_t>(*it);
       if (!keep(j)) continue;
       const Vec<D> rij = box.displacement(x[i], x[j]);

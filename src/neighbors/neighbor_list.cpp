@@ -1,7 +1,10 @@
 #include "neighbors/neighbor_list.hpp"
 
+#include <omp.h>
+
 #include <algorithm>
 #include <cmath>
+#include <numeric>
 #include <stdexcept>
 
 namespace granmps {
@@ -21,7 +24,7 @@ std::size_t NeighborList<D>::cell_of(const Vec<D>& x) const {
 
 template <int D>
 void NeighborList<D>::build(ParticleSet<D>& particles, const Box<D>& box, double radius,
-                            bool sort) {
+                            Sort sort) {
   if (!(radius > 0.0)) throw std::invalid_argument("neighbour radius must be positive");
   radius_ = radius;
   box_ = box;
@@ -53,7 +56,15 @@ void NeighborList<D>::build(ParticleSet<D>& particles, const Box<D>& box, double
     for (std::size_t i = 0; i < n; ++i)
       order_[fill[cell_of_particle_[i]]++] = static_cast<std::uint32_t>(i);
   }
-  if (sort) {
+  bool sort_now = sort == Sort::always;
+  if (sort == Sort::when_disordered) {
+    std::size_t descents = 0;
+#pragma omp parallel for schedule(static) reduction(+ : descents)
+    for (std::size_t i = 1; i < n; ++i)
+      descents += cell_of_particle_[i] < cell_of_particle_[i - 1] ? 1 : 0;
+    sort_now = static_cast<double>(descents) > disorder_limit * static_cast<double>(n);
+  }
+  if (sort_now) {
     particles.permute(order_);
     std::vector<std::uint32_t> sorted(n);
     for (std::size_t i = 0; i < n; ++i) sorted[i] = cell_of_particle_[order_[i]];
@@ -98,23 +109,40 @@ void NeighborList<D>::build(ParticleSet<D>& particles, const Box<D>& box, double
     }
   };
 
+  // One search: thread t lists the neighbours of its block of particles into its own array, so
+  // that the search runs once and writes where it will be read (no count pass, no copy).
   offsets_.assign(n + 1, 0);
-#pragma omp parallel for schedule(static)
-  for (std::size_t i = 0; i < n; ++i) {
-    std::size_t cnt = 0;
-    for_each_neighbor(i, [&](std::uint32_t) { ++cnt; });
-    offsets_[i + 1] = cnt;
+  const int threads = omp_get_max_threads();
+  blocks_.resize(static_cast<std::size_t>(threads));
+  row_begin_.resize(n);
+#pragma omp parallel num_threads(threads)
+  {
+    const int nt = omp_get_num_threads(), t = omp_get_thread_num();
+    const std::size_t q = n / static_cast<std::size_t>(nt), rem = n % static_cast<std::size_t>(nt);
+    const auto ut = static_cast<std::size_t>(t);
+    const std::size_t lo = ut * q + std::min(ut, rem), hi = lo + q + (ut < rem ? 1 : 0);
+    std::vector<std::int32_t>& mine_indices = blocks_[ut];
+    mine_indices.clear();
+    for (std::size_t i = lo; i < hi; ++i) {
+      const std::size_t start = mine_indices.size();
+      for_each_neighbor(
+          i, [&](std::uint32_t j) { mine_indices.push_back(static_cast<std::int32_t>(j)); });
+      // Ascending neighbour order, independent of the cell visit order (after a sort by cell the
+      // visit order is already ascending, away from periodic seams).
+      const auto row = mine_indices.begin() + static_cast<std::ptrdiff_t>(start);
+      if (!std::is_sorted(row, mine_indices.end())) std::sort(row, mine_indices.end());
+      offsets_[i + 1] = mine_indices.size() - start;
+    }
+    std::size_t start = 0;  // the array no longer grows: point each particle at its list
+    for (std::size_t i = lo; i < hi; ++i) {
+      row_begin_[i] = mine_indices.data() + start;
+      start += offsets_[i + 1];
+    }
+    if (t == 0)  // a team smaller than asked for: the unused blocks hold nothing
+      for (std::size_t b = static_cast<std::size_t>(nt); b < blocks_.size(); ++b)
+        blocks_[b].clear();
   }
   for (std::size_t i = 0; i < n; ++i) offsets_[i + 1] += offsets_[i];
-  indices_.resize(offsets_[n]);
-#pragma omp parallel for schedule(static)
-  for (std::size_t i = 0; i < n; ++i) {
-    std::size_t p = offsets_[i];
-    for_each_neighbor(i, [&](std::uint32_t j) { indices_[p++] = static_cast<std::int32_t>(j); });
-    // Ascending neighbour order, independent of the cell visit order.
-    std::sort(indices_.begin() + static_cast<std::ptrdiff_t>(offsets_[i]),
-              indices_.begin() + static_cast<std::ptrdiff_t>(offsets_[i + 1]));
-  }
 }
 
 template <int D>
@@ -122,7 +150,11 @@ std::size_t NeighborList<D>::memory_bytes() const {
   return cell_start_.capacity() * sizeof(std::uint32_t) +
          cell_of_particle_.capacity() * sizeof(std::uint32_t) +
          order_.capacity() * sizeof(std::uint32_t) + offsets_.capacity() * sizeof(std::size_t) +
-         indices_.capacity() * sizeof(std::int32_t);
+         std::accumulate(blocks_.begin(), blocks_.end(), std::size_t{0},
+                         [](std::size_t s, const std::vector<std::int32_t>& b) {
+                           return s + b.capacity() * sizeof(std::int32_t);
+                         }) +
+         row_begin_.capacity() * sizeof(const std::int32_t*);
 }
 
 template class NeighborList<2>;

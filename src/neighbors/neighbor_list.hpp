@@ -45,15 +45,26 @@ struct Box {
 template <int D>
 class NeighborList {
  public:
-  // Sorts the particles by cell (every registered field follows) and builds the lists of all
-  // pairs closer than radius. Self pairs are not listed.
-  void build(ParticleSet<D>& particles, const Box<D>& box, double radius, bool sort = true);
+  // Builds the lists of all pairs closer than radius (self pairs not listed), after sorting the
+  // particles by cell (every registered field follows) as `sort` says.
+  enum class Sort {
+    always,
+    never,
+    // when more than disorder_limit of the particles sit out of cell order: a sort costs a
+    // pass over every field, and locality decays slowly as particles cross cells.
+    when_disordered,
+  };
+  static constexpr double disorder_limit = 0.1;
+  void build(ParticleSet<D>& particles, const Box<D>& box, double radius, Sort sort);
+  void build(ParticleSet<D>& particles, const Box<D>& box, double radius, bool sort = true) {
+    build(particles, box, radius, sort ? Sort::always : Sort::never);
+  }
 
   std::size_t size() const { return offsets_.empty() ? 0 : offsets_.size() - 1; }
-  const std::int32_t* begin(std::size_t i) const { return indices_.data() + offsets_[i]; }
-  const std::int32_t* end(std::size_t i) const { return indices_.data() + offsets_[i + 1]; }
+  const std::int32_t* begin(std::size_t i) const { return row_begin_[i]; }
+  const std::int32_t* end(std::size_t i) const { return row_begin_[i] + count(i); }
   std::size_t count(std::size_t i) const { return offsets_[i + 1] - offsets_[i]; }
-  std::size_t pairs() const { return indices_.size(); }
+  std::size_t pairs() const { return offsets_.empty() ? 0 : offsets_.back(); }
   double radius() const { return radius_; }
   const Box<D>& box() const { return box_; }
   std::size_t memory_bytes() const;
@@ -69,7 +80,8 @@ class NeighborList {
   std::vector<std::uint32_t> cell_of_particle_;
   std::vector<std::uint32_t> order_;
   std::vector<std::size_t> offsets_;
-  std::vector<std::int32_t> indices_;
+  std::vector<std::vector<std::int32_t>> blocks_;  // the lists of one thread's particles each
+  std::vector<const std::int32_t*> row_begin_;     // where particle i's list starts
 };
 
 extern template class NeighborList<2>;

@@ -4,7 +4,10 @@
 #include <HYPRE_krylov.h>
 #include <HYPRE_parcsr_ls.h>
 #include <mpi.h>
+#include <omp.h>
 
+#include <algorithm>
+#include <cmath>
 #include <cstdlib>
 #include <numeric>
 #include <stdexcept>
@@ -30,6 +33,113 @@ void ensure_mpi() {
       MPI_Finalize();
     }
   });
+}
+
+// Rows [lo, hi) of thread t of nt: equal shares of the stored entries (wall and surface rows are
+// short), fixed for a matrix and a thread count.
+std::pair<int, int> rows_of_thread(const int* outer, int n, int t, int nt) {
+  const auto first_row_at = [&](int share) {
+    const long target = static_cast<long>(outer[n]) * share / nt;
+    return static_cast<int>(std::lower_bound(outer, outer + n, target) - outer);
+  };
+  return {first_row_at(t), t + 1 == nt ? n : first_row_at(t + 1)};
+}
+
+// Jacobi-preconditioned conjugate gradients on a CSR matrix in one parallel region: the product
+// q = A p fused with p . q, the updates of x and r fused with r . z and r . r (z = D^-1 r is never
+// stored), three barriers per iteration. Partial sums are added in thread order, so the result
+// is the same on every run with the same thread count. Stops at |b - A x| <= tol |b| (the
+// recursive residual, as Eigen's CG, which it replaces: Eigen's vector operations are serial).
+SolveStats jacobi_pcg(const SparseMatrix& A, const Eigen::VectorXd& inv_diag,
+                      const Eigen::VectorXd& b, Eigen::VectorXd& x, double tol, int max_iter,
+                      Eigen::VectorXd& r, Eigen::VectorXd& p, Eigen::VectorXd& q) {
+  const int n = static_cast<int>(A.rows());
+  const int* outer = A.outerIndexPtr();
+  const int* col = A.innerIndexPtr();
+  const double* val = A.valuePtr();
+  r.resize(n);
+  p.resize(n);
+  q.resize(n);
+  const int max_threads = omp_get_max_threads();
+  // Two buffers of per-thread partials, used in turn, so that one barrier per reduction suffices.
+  std::vector<double> part(static_cast<std::size_t>(2 * 2 * max_threads), 0.0);
+  SolveStats st;
+  double b2 = 0.0, rr = 0.0;
+#pragma omp parallel
+  {
+    const int nt = omp_get_num_threads(), t = omp_get_thread_num();
+    const auto [lo, hi] = rows_of_thread(outer, n, t, nt);
+    double* part0 = part.data();                    // [2 * thread + k], first buffer
+    double* part1 = part.data() + 2 * max_threads;  // second buffer
+    const auto total = [&](const double* buf, int k) {
+      double s = 0.0;
+      for (int u = 0; u < nt; ++u) s += buf[2 * u + k];
+      return s;
+    };
+    // r = b - A x, p = D^-1 r; partials of b . b and r . z.
+    double sb = 0.0, srz = 0.0, srr = 0.0;
+    for (int i = lo; i < hi; ++i) {
+      double ax = 0.0;
+      for (int k = outer[i]; k < outer[i + 1]; ++k) ax += val[k] * x[col[k]];
+      const double ri = b[i] - ax;
+      r[i] = ri;
+      p[i] = inv_diag[i] * ri;
+      sb += b[i] * b[i];
+      srz += ri * p[i];
+      srr += ri * ri;
+    }
+    part0[2 * t] = sb;
+    part0[2 * t + 1] = srz;
+    part1[2 * t] = srr;
+#pragma omp barrier
+    const double bb = total(part0, 0);
+    double rz = total(part0, 1);
+    double res2 = total(part1, 0);
+    int it = 0;
+    const double target = tol * tol * bb;
+    while (res2 > target && it < max_iter) {
+#pragma omp barrier  // every thread has read the buffers before they are written again
+      // q = A p, p . q
+      double spq = 0.0;
+      for (int i = lo; i < hi; ++i) {
+        double s = 0.0;
+        for (int k = outer[i]; k < outer[i + 1]; ++k) s += val[k] * p[col[k]];
+        q[i] = s;
+        spq += p[i] * s;
+      }
+      part0[2 * t] = spq;
+#pragma omp barrier
+      const double alpha = rz / total(part0, 0);
+      // x += alpha p, r -= alpha q; partials of r . z and r . r
+      double rz_new = 0.0, rr_new = 0.0;
+      for (int i = lo; i < hi; ++i) {
+        x[i] += alpha * p[i];
+        const double ri = r[i] - alpha * q[i];
+        r[i] = ri;
+        rz_new += ri * inv_diag[i] * ri;
+        rr_new += ri * ri;
+      }
+      part1[2 * t] = rz_new;
+      part1[2 * t + 1] = rr_new;
+#pragma omp barrier
+      const double rz_next = total(part1, 0);
+      res2 = total(part1, 1);
+      ++it;
+      if (res2 <= target) break;
+      const double beta = rz_next / rz;
+      rz = rz_next;
+      for (int i = lo; i < hi; ++i) p[i] = inv_diag[i] * r[i] + beta * p[i];
+#pragma omp barrier  // the product reads p of other threads' rows
+    }
+    if (t == 0) {
+      st.iterations = it;
+      b2 = bb;
+      rr = res2;
+    }
+  }
+  st.residual = b2 > 0.0 ? std::sqrt(rr / b2) : 0.0;
+  st.converged = rr <= tol * tol * b2;
+  return st;
 }
 
 }  // namespace
@@ -148,7 +258,18 @@ void SpdSystem::prepare(Preconditioner pc) {
     pc = A_.rows() > amg_threshold ? Preconditioner::amg : Preconditioner::jacobi;
   prepared_ = pc;
   if (pc == Preconditioner::jacobi) {
-    cg_jacobi_.compute(A_);
+    const int n = static_cast<int>(A_.rows());
+    inverse_diagonal_.resize(n);
+    const int* outer = A_.outerIndexPtr();
+    const int* col = A_.innerIndexPtr();
+    const double* val = A_.valuePtr();
+#pragma omp parallel for schedule(static)
+    for (int i = 0; i < n; ++i) {
+      double d = 0.0;
+      for (int k = outer[i]; k < outer[i + 1]; ++k)
+        if (col[k] == i) d = val[k];
+      inverse_diagonal_[i] = d != 0.0 ? 1.0 / d : 1.0;
+    }
   } else if (pc == Preconditioner::ichol) {
     cg_ichol_.compute(A_);
   } else {
@@ -174,7 +295,7 @@ SolveStats SpdSystem::solve_prepared(const Eigen::VectorXd& b, Eigen::VectorXd& 
     st.converged = cg.info() == Eigen::Success;
   };
   if (prepared_ == Preconditioner::jacobi)
-    run(cg_jacobi_);
+    st = jacobi_pcg(A_, inverse_diagonal_, b, x, tolerance, max_iter, r_, p_, q_);
   else if (prepared_ == Preconditioner::ichol)
     run(cg_ichol_);
   else

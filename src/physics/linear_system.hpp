@@ -48,9 +48,9 @@ class SpdSystem {
  private:
   SparseMatrix A_;
   Preconditioner prepared_ = Preconditioner::jacobi;
-  Eigen::ConjugateGradient<SparseMatrix, Eigen::Lower | Eigen::Upper,
-                           Eigen::DiagonalPreconditioner<double>>
-      cg_jacobi_;
+  // Jacobi-preconditioned CG of our own (jacobi_pcg in linear_system.cpp): every vector
+  // operation runs under OpenMP, fused with the product or the reductions it follows.
+  Eigen::VectorXd inverse_diagonal_, r_, p_, q_;
   Eigen::ConjugateGradient<SparseMatrix, Eigen::Lower | Eigen::Upper,
                            Eigen::IncompleteCholesky<double, Eigen::Lower | Eigen::Upper>>
       cg_ichol_;

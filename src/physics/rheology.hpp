@@ -21,6 +21,8 @@ class Rheology {
   // Largest viscosity the law can return (sets the explicit viscous dt limit), Pa s.
   virtual double max_viscosity() const = 0;
   virtual std::string name() const = 0;
+  // Whether eta depends on the flow (|gamma|, p+); a constant one needs no per-step update.
+  virtual bool depends_on_flow() const { return true; }
 };
 
 class Newtonian final : public Rheology {
@@ -29,6 +31,7 @@ class Newtonian final : public Rheology {
   RheologyState evaluate(double, double) const override { return {eta_, 0.0, 0.0, 0.0}; }
   double max_viscosity() const override { return eta_; }
   std::string name() const override { return "newtonian"; }
+  bool depends_on_flow() const override { return false; }
 
  private:
   double eta_;

@@ -342,7 +342,8 @@ nlohmann::json run(const CaseParams& params, const RunOptions& opt, const fs::pa
     if (static_cast<std::size_t>(st.next_profile) < info.profile_times.size())
       target = std::min(target, info.profile_times[static_cast<std::size_t>(st.next_profile)]);
     const double remaining = target - solver.time();
-    double dt = remaining / std::max(1.0, std::ceil(remaining / solver.dt() - 1e-9));
+    const double landing_steps = std::max(1.0, std::ceil(remaining / solver.dt() - 1e-9));
+    double dt = remaining / landing_steps;
 
     // A step that fails (a solve that does not converge, a non-finite value, a particle leaving
     // the domain, a Courant number above its limit) is taken again from the last good state with
@@ -353,6 +354,8 @@ nlohmann::json run(const CaseParams& params, const RunOptions& opt, const fs::pa
     const double t_before = solver.time();
     for (int attempt = 0;; ++attempt) {
       solver.set_dt(dt);
+      // The step that lands on an output or profile time (not a retry's shorter one).
+      solver.set_diagnostics_due(attempt == 0 && landing_steps == 1.0);
       try {
         solver.step();
         for (int ph = 0; ph < phase_count; ++ph)

@@ -104,6 +104,7 @@ void Solver<D>::step() {
 
 template <int D>
 void Solver<D>::refresh_diagnostics() {
+  diagnostics_due_ = true;
   build_neighbors();
   update_rheology();
   detect_free_surface();
@@ -112,7 +113,8 @@ void Solver<D>::refresh_diagnostics() {
 template <int D>
 void Solver<D>::build_neighbors() {
   const double rmax = std::max({s_.re_density, s_.re_gradient, s_.re_laplacian});
-  neighbors_.build(ps_, s_.domain, (rmax + s_.neighbor_skin) * s_.spacing, true);
+  neighbors_.build(ps_, s_.domain, (rmax + s_.neighbor_skin) * s_.spacing,
+                   NeighborList<D>::Sort::when_disordered);
 }
 
 template <int D>
@@ -150,6 +152,15 @@ void Solver<D>::update_rheology() {
   auto& tau_xy = ps_.scalar("tau_xy");
   const auto pressure_carrier = [&](std::size_t j) { return !is_dummy(kind[j]); };
   const std::size_t n = ps_.size();
+  // A constant viscosity needs neither |gamma| nor p+ (unless Coulomb walls read p+): they are
+  // then computed only for the steps whose state is written.
+  if (!rheology_->depends_on_flow() && !diagnostics_due_ &&
+      s_.wall_friction != WallFriction::coulomb) {
+    const double eta_fluid = rheology_->evaluate(0.0, 0.0).eta;
+#pragma omp parallel for schedule(static)
+    for (std::size_t i = 0; i < n; ++i) eta[i] = is_fluid(kind[i]) ? eta_fluid : 0.0;
+    return;
+  }
   const double surface_overburden = 0.5 * s_.density * norm(s_.gravity) * s_.spacing;
 
   // Smoothed, non-negative rheology pressure p+ = sum p+_j w / sum w over the neighbours, so that

@@ -64,6 +64,9 @@ class Solver {
   double dt() const { return dt_; }
   void set_time(double t) { time_ = t; }
   void set_dt(double dt) { dt_ = dt; }
+  // Whether the next step's state will be written: a constant-viscosity run computes its
+  // diagnostic fields (|gamma|, tau_xy, p+) only then.
+  void set_diagnostics_due(bool due) { diagnostics_due_ = due; }
   const StepStats& last_stats() const { return stats_; }
   const SolverSettings<D>& settings() const { return s_; }
   const Rheology& rheology() const { return *rheology_; }
@@ -124,6 +127,7 @@ class Solver {
   Eigen::VectorXd rhs_, sol_;
   std::vector<Vec<D>> u_star_, scratch_, u_div_;
   std::vector<double> pmin_;
+  bool diagnostics_due_ = true;
 };
 
 extern template class Solver<2>;
