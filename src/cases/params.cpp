@@ -192,9 +192,11 @@ std::vector<KeySpec> make_keys() {
           "sum (l0/r)^2 r_hat away from close neighbours; 0 turns it off"));
   k.push_back(num("numerics.restitution", "", 0.2, 0.0, 1.0, "restitution of collisions"));
   k.push_back(
-      num("numerics.ppe_tolerance", "", 1.0e-8, 1e-14, 1e-2, "relative residual of the PPE"));
+      num("numerics.ppe_tolerance", "", 1.0e-5, 1e-14, 1e-2,
+          "PPE residual over the norm of its source term (the divergence and compression to "
+          "remove)"));
   k.push_back(integer("numerics.ppe_max_iterations", 5000, 1, 1e7, "PPE iteration limit"));
-  k.push_back(num("numerics.viscosity_tolerance", "", 1.0e-8, 1e-14, 1e-2,
+  k.push_back(num("numerics.viscosity_tolerance", "", 1.0e-6, 1e-14, 1e-2,
                   "relative residual of the viscous solves"));
   k.push_back(
       integer("numerics.viscosity_max_iterations", 5000, 1, 1e7, "viscous solve iteration limit"));

@@ -60,9 +60,9 @@ struct SolverSettings {
   double restitution = 0.2;
   double shifting = 0.0;  // particle-shifting coefficient C (0: off)
 
-  double ppe_tolerance = 1e-8;  // relative residual
+  double ppe_tolerance = 1e-5;  // residual over the norm of the PPE's source term
   int ppe_max_iterations = 2000;
-  double viscosity_tolerance = 1e-8;
+  double viscosity_tolerance = 1e-6;  // relative residual
   int viscosity_max_iterations = 2000;
   Preconditioner preconditioner = Preconditioner::jacobi;            // of the PPE
   Preconditioner viscosity_preconditioner = Preconditioner::jacobi;  // of the viscous solves

@@ -449,6 +449,7 @@ void Solver<D>::solve_pressure() {
   }
   ppe_.set_row_sizes(row_sizes_);
   rhs_.resize(rows);
+  source_.resize(rows);
   sol_.resize(rows);
   // The divergence sees boundary particles moving at u_wall + dt g: gravity's push into a wall is
   // balanced by the hydrostatic extrapolation above, and only the flow's own motion relative to
@@ -496,23 +497,33 @@ void Solver<D>::solve_pressure() {
     }
     // The compressibility acts on the change of pressure over the step, (alpha rho/dt^2)
     // (p - p^n), so that it damps the solve without pulling a steady pressure towards zero.
+    source_[r] = source;
     rhs_[r] = boundary - source +
               (s_.source == PpeSource::mixed ? s_.compressibility * rho / (dt * dt) * p[i] : 0.0);
     sol_[r] = p[i];  // warm start from the last pressure
   }
   check_finite_system(ppe_, rhs_, "pressure Poisson solve");
   stats_.phase_seconds[phase_ppe_assembly] += seconds_since(assembly_start);
+  // The tolerance is tied to the source: the solve stops when its residual is ppe_tolerance of
+  // the source's norm, i.e. when all but that share of the divergence and compression that the
+  // prediction made has been removed. (Relative to |b| instead, the criterion would tighten or
+  // loosen with the hydrostatic boundary terms and the compressibility term, which grow with
+  // depth and pressure but say nothing about the flow.) A floor of 1e-12 |b| keeps a source of
+  // zero, a fluid at rest, solvable.
+  const double b_norm = rhs_.norm(), source_norm = source_.norm();
+  const double tolerance =
+      b_norm > 0.0 ? std::max(s_.ppe_tolerance * source_norm / b_norm, 1e-12) : 1.0;
   SolveStats st;
   timed(phase_ppe_solve, [&] {
-    st = ppe_.solve(rhs_, sol_, s_.ppe_tolerance, s_.ppe_max_iterations, s_.preconditioner);
+    st = ppe_.solve(rhs_, sol_, tolerance, s_.ppe_max_iterations, s_.preconditioner);
   });
   stats_.ppe_iterations = st.iterations;
-  stats_.ppe_residual = st.residual;
+  stats_.ppe_residual = source_norm > 0.0 ? st.residual * b_norm / source_norm : st.residual;
   if (!st.converged)
     throw StepFailure(fmt::format(
-        "pressure Poisson solve did not converge at t = {:.6g} s: {} iterations, relative "
-        "residual {:.3g} (tolerance {:.3g}), {} unknowns",
-        time_, st.iterations, st.residual, s_.ppe_tolerance, rows));
+        "pressure Poisson solve did not converge at t = {:.6g} s: {} iterations, residual "
+        "{:.3g} of the source (tolerance {:.3g}), {} unknowns",
+        time_, st.iterations, stats_.ppe_residual, s_.ppe_tolerance, rows));
 #pragma omp parallel for schedule(static)
   for (std::size_t i = 0; i < n; ++i) {
     const int r = row_of_[i];

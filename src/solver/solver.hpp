@@ -124,7 +124,7 @@ class Solver {
   // Solve workspaces, reused every step.
   SpdSystem ppe_, viscous_;
   std::vector<int> row_of_, row_sizes_, unknown_state_;
-  Eigen::VectorXd rhs_, sol_;
+  Eigen::VectorXd rhs_, sol_, source_;
   std::vector<Vec<D>> u_star_, scratch_, u_div_;
   std::vector<double> pmin_;
   bool diagnostics_due_ = true;
