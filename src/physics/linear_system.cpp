@@ -7,6 +7,7 @@
 #include <omp.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdlib>
 #include <numeric>
@@ -45,101 +46,132 @@ std::pair<int, int> rows_of_thread(const int* outer, int n, int t, int nt) {
   return {first_row_at(t), t + 1 == nt ? n : first_row_at(t + 1)};
 }
 
-// Jacobi-preconditioned conjugate gradients on a CSR matrix in one parallel region: the product
-// q = A p fused with p . q, the updates of x and r fused with r . z and r . r (z = D^-1 r is never
-// stored), three barriers per iteration. Partial sums are added in thread order, so the result
-// is the same on every run with the same thread count. Stops at |b - A x| <= tol |b| (the
-// recursive residual, as Eigen's CG, which it replaces: Eigen's vector operations are serial).
-SolveStats jacobi_pcg(const SparseMatrix& A, const Eigen::VectorXd& inv_diag,
-                      const Eigen::VectorXd& b, Eigen::VectorXd& x, double tol, int max_iter,
-                      Eigen::VectorXd& r, Eigen::VectorXd& p, Eigen::VectorXd& q) {
+// Jacobi-preconditioned conjugate gradients on a CSR matrix for K right-hand sides at once, in
+// one parallel region. The K systems share the matrix, so the product reads it once for all of
+// them (the viscous prediction solves one per velocity component); each keeps its own CG
+// coefficients and stops on its own. b, x, r, p, q hold the K columns interleaved (entry i of
+// column c at i K + c). The product q = A p is fused with p . q, the updates of x and r with
+// r . z and r . r (z = D^-1 r is never stored): three barriers per iteration. Partial sums are
+// added in thread order, so the result is the same on every run with the same thread count.
+// Column c stops at |b_c - A x_c| <= tol |b_c| (the recursive residual, as in Eigen's CG).
+template <int K>
+void jacobi_pcg(const SparseMatrix& A, const double* inv_diag, const double* b, double* x,
+                double tol, int max_iter, double* r, double* p, double* q, SolveStats* stats) {
   const int n = static_cast<int>(A.rows());
   const int* outer = A.outerIndexPtr();
   const int* col = A.innerIndexPtr();
   const double* val = A.valuePtr();
-  r.resize(n);
-  p.resize(n);
-  q.resize(n);
   const int max_threads = omp_get_max_threads();
-  // Two buffers of per-thread partials, used in turn, so that one barrier per reduction suffices.
-  std::vector<double> part(static_cast<std::size_t>(2 * 2 * max_threads), 0.0);
-  SolveStats st;
-  double b2 = 0.0, rr = 0.0;
+  // Two buffers of per-thread partials (2 K each), used in turn, so that one barrier per
+  // reduction suffices.
+  const int stride = 2 * K;
+  std::vector<double> part(static_cast<std::size_t>(2 * stride * max_threads), 0.0);
 #pragma omp parallel
   {
     const int nt = omp_get_num_threads(), t = omp_get_thread_num();
     const auto [lo, hi] = rows_of_thread(outer, n, t, nt);
-    double* part0 = part.data();                    // [2 * thread + k], first buffer
-    double* part1 = part.data() + 2 * max_threads;  // second buffer
+    double* part0 = part.data();
+    double* part1 = part.data() + stride * max_threads;
     const auto total = [&](const double* buf, int k) {
       double s = 0.0;
-      for (int u = 0; u < nt; ++u) s += buf[2 * u + k];
+      for (int u = 0; u < nt; ++u) s += buf[stride * u + k];
       return s;
     };
-    // r = b - A x, p = D^-1 r; partials of b . b and r . z.
-    double sb = 0.0, srz = 0.0, srr = 0.0;
+    // r = b - A x, p = D^-1 r; partials of b . b, r . z and r . r.
+    std::array<double, K> sb{}, srz{}, srr{};
     for (int i = lo; i < hi; ++i) {
-      double ax = 0.0;
-      for (int k = outer[i]; k < outer[i + 1]; ++k) ax += val[k] * x[col[k]];
-      const double ri = b[i] - ax;
-      r[i] = ri;
-      p[i] = inv_diag[i] * ri;
-      sb += b[i] * b[i];
-      srz += ri * p[i];
-      srr += ri * ri;
+      std::array<double, K> ax{};
+      for (int k = outer[i]; k < outer[i + 1]; ++k)
+        for (int c = 0; c < K; ++c) ax[c] += val[k] * x[col[k] * K + c];
+      for (int c = 0; c < K; ++c) {
+        const double ri = b[i * K + c] - ax[c];
+        r[i * K + c] = ri;
+        p[i * K + c] = inv_diag[i] * ri;
+        sb[c] += b[i * K + c] * b[i * K + c];
+        srz[c] += ri * p[i * K + c];
+        srr[c] += ri * ri;
+      }
     }
-    part0[2 * t] = sb;
-    part0[2 * t + 1] = srz;
-    part1[2 * t] = srr;
+    for (int c = 0; c < K; ++c) {
+      part0[stride * t + c] = sb[c];
+      part0[stride * t + K + c] = srz[c];
+      part1[stride * t + c] = srr[c];
+    }
 #pragma omp barrier
-    const double bb = total(part0, 0);
-    double rz = total(part0, 1);
-    double res2 = total(part1, 0);
-    int it = 0;
-    const double target = tol * tol * bb;
-    while (res2 > target && it < max_iter) {
+    std::array<double, K> target{}, rz{}, res2{};
+    std::array<bool, K> active{};
+    std::array<int, K> iterations{};
+    bool any = false;
+    for (int c = 0; c < K; ++c) {
+      target[c] = tol * tol * total(part0, c);
+      rz[c] = total(part0, K + c);
+      res2[c] = total(part1, c);
+      active[c] = res2[c] > target[c];
+      if (target[c] == 0.0) {  // b_c = 0: the solution is 0
+        for (int i = lo; i < hi; ++i) x[i * K + c] = 0.0;
+        res2[c] = 0.0;
+        active[c] = false;
+      }
+      any = any || active[c];
+    }
+    for (int it = 0; any && it < max_iter; ++it) {
 #pragma omp barrier  // every thread has read the buffers before they are written again
       // q = A p, p . q
-      double spq = 0.0;
+      std::array<double, K> spq{};
       for (int i = lo; i < hi; ++i) {
-        double s = 0.0;
-        for (int k = outer[i]; k < outer[i + 1]; ++k) s += val[k] * p[col[k]];
-        q[i] = s;
-        spq += p[i] * s;
+        std::array<double, K> s{};
+        for (int k = outer[i]; k < outer[i + 1]; ++k)
+          for (int c = 0; c < K; ++c) s[c] += val[k] * p[col[k] * K + c];
+        for (int c = 0; c < K; ++c) {
+          q[i * K + c] = s[c];
+          spq[c] += p[i * K + c] * s[c];
+        }
       }
-      part0[2 * t] = spq;
+      for (int c = 0; c < K; ++c) part0[stride * t + c] = spq[c];
 #pragma omp barrier
-      const double alpha = rz / total(part0, 0);
+      std::array<double, K> alpha{};
+      for (int c = 0; c < K; ++c) alpha[c] = active[c] ? rz[c] / total(part0, c) : 0.0;
       // x += alpha p, r -= alpha q; partials of r . z and r . r
-      double rz_new = 0.0, rr_new = 0.0;
-      for (int i = lo; i < hi; ++i) {
-        x[i] += alpha * p[i];
-        const double ri = r[i] - alpha * q[i];
-        r[i] = ri;
-        rz_new += ri * inv_diag[i] * ri;
-        rr_new += ri * ri;
+      std::array<double, K> rz_new{}, rr_new{};
+      for (int i = lo; i < hi; ++i)
+        for (int c = 0; c < K; ++c) {
+          x[i * K + c] += alpha[c] * p[i * K + c];
+          const double ri = r[i * K + c] - alpha[c] * q[i * K + c];
+          r[i * K + c] = ri;
+          rz_new[c] += ri * inv_diag[i] * ri;
+          rr_new[c] += ri * ri;
+        }
+      for (int c = 0; c < K; ++c) {
+        part1[stride * t + c] = rz_new[c];
+        part1[stride * t + K + c] = rr_new[c];
       }
-      part1[2 * t] = rz_new;
-      part1[2 * t + 1] = rr_new;
 #pragma omp barrier
-      const double rz_next = total(part1, 0);
-      res2 = total(part1, 1);
-      ++it;
-      if (res2 <= target) break;
-      const double beta = rz_next / rz;
-      rz = rz_next;
-      for (int i = lo; i < hi; ++i) p[i] = inv_diag[i] * r[i] + beta * p[i];
+      std::array<double, K> beta{};
+      any = false;
+      for (int c = 0; c < K; ++c) {
+        if (!active[c]) continue;
+        ++iterations[c];
+        res2[c] = total(part1, K + c);
+        const double rz_next = total(part1, c);
+        beta[c] = rz_next / rz[c];
+        rz[c] = rz_next;
+        active[c] = res2[c] > target[c];
+        any = any || active[c];
+      }
+      if (!any || it + 1 == max_iter) break;
+      for (int i = lo; i < hi; ++i)
+        for (int c = 0; c < K; ++c)
+          if (active[c]) p[i * K + c] = inv_diag[i] * r[i * K + c] + beta[c] * p[i * K + c];
 #pragma omp barrier  // the product reads p of other threads' rows
     }
-    if (t == 0) {
-      st.iterations = it;
-      b2 = bb;
-      rr = res2;
-    }
+    if (t == 0)
+      for (int c = 0; c < K; ++c) {
+        const double bb = target[c] / (tol * tol);
+        stats[c].iterations = iterations[c];
+        stats[c].residual = bb > 0.0 ? std::sqrt(res2[c] / bb) : 0.0;
+        stats[c].converged = res2[c] <= target[c];
+      }
   }
-  st.residual = b2 > 0.0 ? std::sqrt(rr / b2) : 0.0;
-  st.converged = rr <= tol * tol * b2;
-  return st;
 }
 
 }  // namespace
@@ -294,14 +326,49 @@ SolveStats SpdSystem::solve_prepared(const Eigen::VectorXd& b, Eigen::VectorXd& 
     st.residual = cg.error();
     st.converged = cg.info() == Eigen::Success;
   };
-  if (prepared_ == Preconditioner::jacobi)
-    st = jacobi_pcg(A_, inverse_diagonal_, b, x, tolerance, max_iter, r_, p_, q_);
-  else if (prepared_ == Preconditioner::ichol)
+  if (prepared_ == Preconditioner::jacobi) {
+    work_.resize(3 * A_.rows());
+    jacobi_pcg<1>(A_, inverse_diagonal_.data(), b.data(), x.data(), tolerance, max_iter,
+                  work_.data(), work_.data() + A_.rows(), work_.data() + 2 * A_.rows(), &st);
+  } else if (prepared_ == Preconditioner::ichol)
     run(cg_ichol_);
   else
     st = amg_->solve(b, x, tolerance, max_iter);
   return st;
 }
+
+template <int K>
+std::array<SolveStats, K> SpdSystem::solve_prepared_interleaved(const std::vector<double>& b,
+                                                                std::vector<double>& x,
+                                                                double tolerance, int max_iter) {
+  std::array<SolveStats, K> st{};
+  const auto n = static_cast<std::size_t>(A_.rows());
+  if (n == 0) return st;
+  if (prepared_ == Preconditioner::jacobi) {
+    work_.resize(3 * K * n);
+    jacobi_pcg<K>(A_, inverse_diagonal_.data(), b.data(), x.data(), tolerance, max_iter,
+                  work_.data(), work_.data() + K * n, work_.data() + 2 * K * n, st.data());
+    return st;
+  }
+  // The other preconditioners take one column at a time.
+  Eigen::VectorXd bc(static_cast<Eigen::Index>(n)), xc(static_cast<Eigen::Index>(n));
+  for (int c = 0; c < K; ++c) {
+    for (std::size_t i = 0; i < n; ++i) {
+      bc[static_cast<Eigen::Index>(i)] = b[i * K + c];
+      xc[static_cast<Eigen::Index>(i)] = x[i * K + c];
+    }
+    st[c] = solve_prepared(bc, xc, tolerance, max_iter);
+    for (std::size_t i = 0; i < n; ++i) x[i * K + c] = xc[static_cast<Eigen::Index>(i)];
+  }
+  return st;
+}
+
+template std::array<SolveStats, 1> SpdSystem::solve_prepared_interleaved<1>(
+    const std::vector<double>&, std::vector<double>&, double, int);
+template std::array<SolveStats, 2> SpdSystem::solve_prepared_interleaved<2>(
+    const std::vector<double>&, std::vector<double>&, double, int);
+template std::array<SolveStats, 3> SpdSystem::solve_prepared_interleaved<3>(
+    const std::vector<double>&, std::vector<double>&, double, int);
 
 SolveStats SpdSystem::solve(const Eigen::VectorXd& b, Eigen::VectorXd& x, double tolerance,
                             int max_iter, Preconditioner pc) {

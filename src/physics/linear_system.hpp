@@ -3,6 +3,7 @@
 #pragma once
 #include <Eigen/IterativeLinearSolvers>
 #include <Eigen/SparseCore>
+#include <array>
 #include <memory>
 #include <vector>
 
@@ -44,13 +45,20 @@ class SpdSystem {
   void prepare(Preconditioner pc);
   SolveStats solve_prepared(const Eigen::VectorXd& b, Eigen::VectorXd& x, double tolerance,
                             int max_iter);
+  // K right-hand sides at once, interleaved (entry i of column c at i K + c), each to its own
+  // relative tolerance: with the Jacobi preconditioner one product reads the matrix for all K.
+  template <int K>
+  std::array<SolveStats, K> solve_prepared_interleaved(const std::vector<double>& b,
+                                                       std::vector<double>& x, double tolerance,
+                                                       int max_iter);
 
  private:
   SparseMatrix A_;
   Preconditioner prepared_ = Preconditioner::jacobi;
   // Jacobi-preconditioned CG of our own (jacobi_pcg in linear_system.cpp): every vector
   // operation runs under OpenMP, fused with the product or the reductions it follows.
-  Eigen::VectorXd inverse_diagonal_, r_, p_, q_;
+  Eigen::VectorXd inverse_diagonal_;
+  std::vector<double> work_;  // its residual, direction and product vectors
   Eigen::ConjugateGradient<SparseMatrix, Eigen::Lower | Eigen::Upper,
                            Eigen::IncompleteCholesky<double, Eigen::Lower | Eigen::Upper>>
       cg_ichol_;

@@ -267,7 +267,10 @@ void Solver<D>::predict_velocity() {
     row_sizes_[static_cast<std::size_t>(row_of_[i])] = c;
   }
   viscous_.set_row_sizes(row_sizes_);
-  std::vector<Eigen::VectorXd> b(D, Eigen::VectorXd(rows));
+  // The D right-hand sides and solutions interleaved (component a of row r at r D + a): one CG
+  // solves them together, reading the shared matrix once per product for all components.
+  b_visc_.resize(static_cast<std::size_t>(rows) * D);
+  x_visc_.resize(static_cast<std::size_t>(rows) * D);
 #pragma omp parallel for schedule(static)
   for (std::size_t i = 0; i < n; ++i) {
     const int r = row_of_[i];
@@ -291,27 +294,32 @@ void Solver<D>::predict_velocity() {
     col[k] = r;
     val[k++] = diag;
     place_diagonal(col, val, k);
-    for (int a = 0; a < D; ++a) b[static_cast<std::size_t>(a)][r] = rhs[a];
+    for (int a = 0; a < D; ++a) {
+      b_visc_[static_cast<std::size_t>(r) * D + a] = rhs[a];
+      x_visc_[static_cast<std::size_t>(r) * D + a] = u[i][a];  // warm start: u^n
+    }
   }
+  check_finite_system(viscous_, b_visc_.data(), D, "viscosity solve");
   viscous_.prepare(s_.viscosity_preconditioner);
-  sol_.resize(rows);
+  const auto st = viscous_.solve_prepared_interleaved<D>(b_visc_, x_visc_, s_.viscosity_tolerance,
+                                                         s_.viscosity_max_iterations);
   for (int a = 0; a < D; ++a) {
-    for (std::size_t i = 0; i < n; ++i)
-      if (row_of_[i] >= 0) sol_[row_of_[i]] = u[i][a];
-    check_finite_system(viscous_, b[static_cast<std::size_t>(a)], "viscosity solve");
-    const SolveStats st = viscous_.solve_prepared(
-        b[static_cast<std::size_t>(a)], sol_, s_.viscosity_tolerance, s_.viscosity_max_iterations);
-    stats_.viscosity_iterations += st.iterations;
-    if (!st.converged)
+    stats_.viscosity_iterations += st[a].iterations;
+    if (!st[a].converged)
       throw StepFailure(fmt::format(
           "viscosity solve (component {}) did not converge at t = {:.6g} s: {} iterations, "
           "relative residual {:.3g} (tolerance {:.3g})",
-          a, time_, st.iterations, st.residual, s_.viscosity_tolerance));
-    for (std::size_t i = 0; i < n; ++i)
-      if (row_of_[i] >= 0) u_star_[i][a] = sol_[row_of_[i]];
+          a, time_, st[a].iterations, st[a].residual, s_.viscosity_tolerance));
   }
-  for (std::size_t i = 0; i < n; ++i)
-    if (!is_fluid(kind[i])) u_star_[i] = u[i];
+#pragma omp parallel for schedule(static)
+  for (std::size_t i = 0; i < n; ++i) {
+    const int r = row_of_[i];
+    if (r < 0) {
+      u_star_[i] = u[i];
+      continue;
+    }
+    for (int a = 0; a < D; ++a) u_star_[i][a] = x_visc_[static_cast<std::size_t>(r) * D + a];
+  }
 }
 
 template <int D>
@@ -502,7 +510,7 @@ void Solver<D>::solve_pressure() {
               (s_.source == PpeSource::mixed ? s_.compressibility * rho / (dt * dt) * p[i] : 0.0);
     sol_[r] = p[i];  // warm start from the last pressure
   }
-  check_finite_system(ppe_, rhs_, "pressure Poisson solve");
+  check_finite_system(ppe_, rhs_.data(), 1, "pressure Poisson solve");
   stats_.phase_seconds[phase_ppe_assembly] += seconds_since(assembly_start);
   // The tolerance is tied to the source: the solve stops when its residual is ppe_tolerance of
   // the source's norm, i.e. when all but that share of the divergence and compression that the
@@ -514,9 +522,8 @@ void Solver<D>::solve_pressure() {
   const double tolerance =
       b_norm > 0.0 ? std::max(s_.ppe_tolerance * source_norm / b_norm, 1e-12) : 1.0;
   SolveStats st;
-  timed(phase_ppe_solve, [&] {
-    st = ppe_.solve(rhs_, sol_, tolerance, s_.ppe_max_iterations, s_.preconditioner);
-  });
+  timed(phase_ppe_solve,
+        [&] { st = ppe_.solve(rhs_, sol_, tolerance, s_.ppe_max_iterations, s_.preconditioner); });
   stats_.ppe_iterations = st.iterations;
   stats_.ppe_residual = source_norm > 0.0 ? st.residual * b_norm / source_norm : st.residual;
   if (!st.converged)
@@ -642,16 +649,17 @@ std::string Solver<D>::first_non_finite() const {
 }
 
 template <int D>
-void Solver<D>::check_finite_system(const SpdSystem& system, const Eigen::VectorXd& b,
+void Solver<D>::check_finite_system(const SpdSystem& system, const double* b, int per_row,
                                     const char* solve) const {
   const SparseMatrix& A = system.matrix();
   const bool matrix_finite =
       Eigen::Map<const Eigen::VectorXd>(A.valuePtr(), A.nonZeros()).allFinite();
-  if (matrix_finite && b.allFinite()) return;
+  if (matrix_finite && Eigen::Map<const Eigen::VectorXd>(b, A.rows() * per_row).allFinite()) return;
   // The particle of the first row with a NaN or Inf (coincident particles give an infinite
   // weight in the matrix; a NaN in the state reaches the right-hand side).
   const auto row_bad = [&](int r) {
-    if (!std::isfinite(b[r])) return true;
+    for (int c = 0; c < per_row; ++c)
+      if (!std::isfinite(b[r * per_row + c])) return true;
     for (int k = A.outerIndexPtr()[r]; k < A.outerIndexPtr()[r + 1]; ++k)
       if (!std::isfinite(A.valuePtr()[k])) return true;
     return false;

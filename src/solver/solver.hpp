@@ -109,8 +109,9 @@ class Solver {
   // particle 12 at (x, y) m"; empty when every value is finite.
   std::string first_non_finite() const;
   // Stops a solve before it starts when its matrix or right-hand side holds a NaN or Inf, naming
-  // the particle of the first such row and the first non-finite field.
-  void check_finite_system(const SpdSystem& system, const Eigen::VectorXd& b,
+  // the particle of the first such row and the first non-finite field (b holds per_row
+  // right-hand sides per row, interleaved).
+  void check_finite_system(const SpdSystem& system, const double* b, int per_row,
                            const char* solve) const;
 
   ParticleSet<D>& ps_;
@@ -125,6 +126,7 @@ class Solver {
   SpdSystem ppe_, viscous_;
   std::vector<int> row_of_, row_sizes_, unknown_state_;
   Eigen::VectorXd rhs_, sol_, source_;
+  std::vector<double> b_visc_, x_visc_;  // viscous right-hand sides and solutions, interleaved
   std::vector<Vec<D>> u_star_, scratch_, u_div_;
   std::vector<double> pmin_;
   bool diagnostics_due_ = true;
