@@ -345,3 +345,33 @@ TEST(Retry, InjectedNanIsCaughtAndNamed) {
 
 }  // namespace
 }  // namespace granmps
+
+namespace granmps {
+namespace {
+
+// METHOD.md section 3, step 6: a cluster of unknowns with no surface particle makes the PPE
+// matrix singular (with the PND source) and must be pinned. A lid of wall and dummy particles on
+// the hydrostatic tank closes it: the water then has no free surface, and the step must pin one
+// particle and still solve; without the lid nothing is pinned.
+TEST(Ppe, ClosedBoxIsPinnedOnceAndSolves) {
+  for (const bool lid : {false, true}) {
+    const CaseParams p = parse_case((testing::kSourceDir / "cases" / "hydrostatic.toml").string(),
+                                    {"numerics.spacing=0.025"});
+    ParticleSet<2> ps;
+    BuiltCase<2> bc = build_case<2>(p, ps);
+    if (lid) {
+      // Four rows above the water (0.5 m deep), spanning the tank between its side walls.
+      for (int row = 0; row < 4; ++row)
+        for (int col = 0; col < 20; ++col)
+          ps.add(Vec<2>{{0.0125 + 0.025 * col, 0.5125 + 0.025 * row}},
+                 row < 2 ? Kind::wall : Kind::dummy);
+    }
+    Solver<2> solver(ps, bc.settings, std::move(bc.rheology));
+    ASSERT_NO_THROW(solver.step());
+    EXPECT_EQ(solver.last_stats().pinned_clusters, lid ? 1 : 0) << (lid ? "lid" : "open");
+    for (std::size_t i = 0; i < ps.size(); ++i) ASSERT_TRUE(std::isfinite(ps.pressure()[i]));
+  }
+}
+
+}  // namespace
+}  // namespace granmps

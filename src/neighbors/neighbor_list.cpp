@@ -72,7 +72,9 @@ void NeighborList<D>::build(ParticleSet<D>& particles, const Box<D>& box, double
     for (std::size_t i = 0; i < n; ++i) order_[i] = static_cast<std::uint32_t>(i);
   }
 
-  // Offsets of the neighbouring cells, with wrap-around on periodic axes.
+  // The 3^D cells around i's cell, with wrap-around on periodic axes. Along axis 0 the three
+  // cells of a stencil row are consecutive, and after a sort by cell so are their particles: each
+  // row is one range of cells (two where a periodic seam cuts it), visited in ascending order.
   const double r2 = radius * radius;
   auto for_each_neighbor = [&](std::size_t i, auto&& visit) {
     std::size_t ci = cell_of_particle_[i];
@@ -81,13 +83,26 @@ void NeighborList<D>::build(ParticleSet<D>& particles, const Box<D>& box, double
       idx[k] = static_cast<int>(ci % static_cast<std::size_t>(ncell_[k]));
       ci /= static_cast<std::size_t>(ncell_[k]);
     }
-    constexpr int nstencil = D == 2 ? 9 : 27;
-    for (int s = 0; s < nstencil; ++s) {
+    const int nx = ncell_[0], lo = idx[0] - 1, hi = idx[0] + 1;
+    std::array<std::array<int, 2>, 2> runs{};
+    int nruns = 0;
+    if (!box.periodic[0]) {
+      runs[nruns++] = {std::max(lo, 0), std::min(hi, nx - 1)};
+    } else if (lo < 0) {
+      runs[nruns++] = {0, hi};
+      runs[nruns++] = {lo + nx, nx - 1};
+    } else if (hi >= nx) {
+      runs[nruns++] = {0, hi - nx};
+      runs[nruns++] = {lo, nx - 1};
+    } else {
+      runs[nruns++] = {lo, hi};
+    }
+    constexpr int nrows = D == 2 ? 3 : 9;
+    for (int s = 0; s < nrows; ++s) {
       int t = s;
-      std::size_t c = 0;
+      std::size_t row = 0, stride = static_cast<std::size_t>(nx);
       bool inside = true;
-      std::size_t stride = 1;
-      for (int k = 0; k < D; ++k) {
+      for (int k = 1; k < D; ++k) {
         int j = idx[k] + (t % 3) - 1;
         t /= 3;
         if (j < 0 || j >= ncell_[k]) {
@@ -97,14 +112,18 @@ void NeighborList<D>::build(ParticleSet<D>& particles, const Box<D>& box, double
           }
           j = (j + ncell_[k]) % ncell_[k];
         }
-        c += static_cast<std::size_t>(j) * stride;
+        row += static_cast<std::size_t>(j) * stride;
         stride *= static_cast<std::size_t>(ncell_[k]);
       }
       if (!inside) continue;
-      for (std::uint32_t q = cell_start_[c]; q < cell_start_[c + 1]; ++q) {
-        const std::uint32_t j = order_[q];
-        if (j == i) continue;
-        if (norm2(box.displacement(x[i], x[j])) < r2) visit(j);
+      for (int r = 0; r < nruns; ++r) {
+        const std::uint32_t q_end = cell_start_[row + static_cast<std::size_t>(runs[r][1]) + 1];
+        for (std::uint32_t q = cell_start_[row + static_cast<std::size_t>(runs[r][0])]; q < q_end;
+             ++q) {
+          const std::uint32_t j = order_[q];
+          if (j == i) continue;
+          if (norm2(box.displacement(x[i], x[j])) < r2) visit(j);
+        }
       }
     }
   };
@@ -121,7 +140,10 @@ void NeighborList<D>::build(ParticleSet<D>& particles, const Box<D>& box, double
     const std::size_t q = n / static_cast<std::size_t>(nt), rem = n % static_cast<std::size_t>(nt);
     const auto ut = static_cast<std::size_t>(t);
     const std::size_t lo = ut * q + std::min(ut, rem), hi = lo + q + (ut < rem ? 1 : 0);
-    std::vector<std::int32_t>& mine_indices = blocks_[ut];
+    // A thread-local vector (its storage reused from the last build): the vectors' headers sit
+    // side by side in blocks_, and pushing through them would share a cache line between threads.
+    std::vector<std::int32_t> mine_indices;
+    mine_indices.swap(blocks_[ut]);
     mine_indices.clear();
     for (std::size_t i = lo; i < hi; ++i) {
       const std::size_t start = mine_indices.size();
@@ -138,6 +160,7 @@ void NeighborList<D>::build(ParticleSet<D>& particles, const Box<D>& box, double
       row_begin_[i] = mine_indices.data() + start;
       start += offsets_[i + 1];
     }
+    blocks_[ut].swap(mine_indices);
     if (t == 0)  // a team smaller than asked for: the unused blocks hold nothing
       for (std::size_t b = static_cast<std::size_t>(nt); b < blocks_.size(); ++b)
         blocks_[b].clear();

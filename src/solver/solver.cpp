@@ -408,108 +408,125 @@ void Solver<D>::solve_pressure() {
     in_system[i] = surface[i] ? 0 : 1;
   }
 
-  // A cluster of unknowns that touches no surface particle has a singular matrix: find each by
-  // flood fill and pin its particle of lowest number density to p = 0.
-  const auto coupled = [&](std::size_t j) { return in_system[j] >= 0; };
-  {
-    std::vector<int> label(n, -1);
-    std::vector<std::size_t> stack;
-    for (std::size_t s = 0; s < n; ++s) {
-      if (in_system[s] != 1 || label[s] >= 0) continue;
+  // Rows of the unknowns, with a flag on the rows that touch a Dirichlet (surface) particle.
+  const auto assemble = [&] {
+    row_of_.assign(n, -1);
+    int rows = 0;
+    for (std::size_t i = 0; i < n; ++i)
+      if (in_system[i] == 1) row_of_[i] = rows++;
+    row_sizes_.assign(static_cast<std::size_t>(rows), 0);
+    const auto unknown = [&](std::size_t j) { return in_system[j] == 1; };
+#pragma omp parallel for schedule(static)
+    for (std::size_t i = 0; i < n; ++i) {
+      if (row_of_[i] < 0) continue;
+      int c = 1;
+      nb.for_each(i, k_laplacian_.re, unknown,
+                  [&](std::size_t, const Vec<D>&, double, double) { ++c; });
+      row_sizes_[static_cast<std::size_t>(row_of_[i])] = c;
+    }
+    ppe_.set_row_sizes(row_sizes_);
+    rhs_.resize(rows);
+    source_.resize(rows);
+    grounded_.assign(static_cast<std::size_t>(rows), 0);
+    sol_.resize(rows);
+    // The divergence sees boundary particles moving at u_wall + dt g: gravity's push into a wall is
+    // balanced by the hydrostatic extrapolation above, and only the flow's own motion relative to
+    // the wall drives the pressure there. A fluid at rest is then an exact discrete equilibrium.
+    u_div_.resize(n);
+#pragma omp parallel for schedule(static)
+    for (std::size_t i = 0; i < n; ++i)
+      u_div_[i] = is_fluid(kind[i]) ? u_star_[i] : u_star_[i] + dt * s_.gravity;
+    const double n0 = k_density_.n0;
+#pragma omp parallel for schedule(static)
+    for (std::size_t i = 0; i < n; ++i) {
+      const int r = row_of_[i];
+      if (r < 0) continue;
+      int* col = ppe_.columns(r);
+      double* val = ppe_.values(r);
+      int k = 0;
+      // -<lap p> + (alpha rho/dt^2) p = -source: symmetric positive definite.
+      double diag = s_.source == PpeSource::mixed ? s_.compressibility * rho / (dt * dt) : 0.0;
+      // Neighbours outside the system (dummy and idle wall particles) take the hydrostatic
+      // extrapolation p_i + rho g . r_ij: the wall condition dp/dn = rho g . n, for walls at rest.
+      // The rest of the wall condition, rho/dt (u - u_wall) . n, comes from the divergence below.
+      double boundary = 0.0;
+      nb.for_each(i, k_laplacian_.re, all_neighbors,
+                  [&](std::size_t j, const Vec<D>& rij, double, double w) {
+                    if (in_system[j] < 0) {
+                      boundary += coef * w * rho * dot(s_.gravity, rij);
+                      return;
+                    }
+                    diag += coef * w;
+                    if (in_system[j] == 1) {
+                      col[k] = row_of_[j];
+                      val[k++] = -coef * w;
+                    } else {
+                      grounded_[static_cast<std::size_t>(r)] = 1;
+                    }
+                  });
+      col[k] = r;
+      val[k++] = diag;
+      place_diagonal(col, val, k);
+      const double compression = (nd[i] - n0) / n0;
+      double source;
+      if (s_.source == PpeSource::mixed) {
+        const double div = divergence(nb, i, k_gradient_, u_div_, all_neighbors);
+        source = rho / dt * div - s_.gamma_s * rho / (dt * dt) * compression;
+      } else {
+        source = -s_.pnd_relaxation * rho / (dt * dt) * compression;
+      }
+      // The compressibility acts on the change of pressure over the step, (alpha rho/dt^2)
+      // (p - p^n), so that it damps the solve without pulling a steady pressure towards zero.
+      source_[r] = source;
+      rhs_[r] = boundary - source +
+                (s_.source == PpeSource::mixed ? s_.compressibility * rho / (dt * dt) * p[i] : 0.0);
+      sol_[r] = p[i];  // warm start from the last pressure
+    }
+  };
+
+  // A cluster of unknowns that touches no surface particle has a singular matrix: find each by a
+  // flood fill over the matrix's couplings and pin its particle of lowest number density to
+  // p = 0, then assemble again (rare: a closed pocket of material).
+  const auto pin_ungrounded_clusters = [&] {
+    const SparseMatrix& A = ppe_.matrix();
+    const int rows = ppe_.rows();
+    std::vector<int> particle_of(static_cast<std::size_t>(rows));
+    for (std::size_t i = 0; i < n; ++i)
+      if (row_of_[i] >= 0) particle_of[static_cast<std::size_t>(row_of_[i])] = static_cast<int>(i);
+    std::vector<char> seen(static_cast<std::size_t>(rows), 0);
+    std::vector<int> stack;
+    int pinned = 0;
+    for (int s0 = 0; s0 < rows; ++s0) {
+      if (seen[static_cast<std::size_t>(s0)]) continue;
       bool grounded = false;
-      std::size_t lowest = s;
-      stack.assign(1, s);
-      label[s] = 1;
+      std::size_t lowest = static_cast<std::size_t>(particle_of[static_cast<std::size_t>(s0)]);
+      stack.assign(1, s0);
+      seen[static_cast<std::size_t>(s0)] = 1;
       while (!stack.empty()) {
-        const std::size_t i = stack.back();
+        const int r = stack.back();
         stack.pop_back();
+        const auto i = static_cast<std::size_t>(particle_of[static_cast<std::size_t>(r)]);
         if (nd[i] < nd[lowest]) lowest = i;
-        nb.for_each(i, k_laplacian_.re, coupled, [&](std::size_t j, const Vec<D>&, double, double) {
-          if (in_system[j] == 0)
-            grounded = true;
-          else if (label[j] < 0) {
-            label[j] = 1;
-            stack.push_back(j);
+        grounded = grounded || grounded_[static_cast<std::size_t>(r)];
+        for (int k = A.outerIndexPtr()[r]; k < A.outerIndexPtr()[r + 1]; ++k) {
+          const int c = A.innerIndexPtr()[k];
+          if (!seen[static_cast<std::size_t>(c)]) {
+            seen[static_cast<std::size_t>(c)] = 1;
+            stack.push_back(c);
           }
-        });
+        }
       }
       if (!grounded) {
         in_system[lowest] = 0;
         surface[lowest] = 1;
-        ++stats_.pinned_clusters;
+        ++pinned;
       }
     }
-  }
-
-  row_of_.assign(n, -1);
-  int rows = 0;
-  for (std::size_t i = 0; i < n; ++i)
-    if (in_system[i] == 1) row_of_[i] = rows++;
-  row_sizes_.assign(static_cast<std::size_t>(rows), 0);
-  const auto unknown = [&](std::size_t j) { return in_system[j] == 1; };
-#pragma omp parallel for schedule(static)
-  for (std::size_t i = 0; i < n; ++i) {
-    if (row_of_[i] < 0) continue;
-    int c = 1;
-    nb.for_each(i, k_laplacian_.re, unknown,
-                [&](std::size_t, const Vec<D>&, double, double) { ++c; });
-    row_sizes_[static_cast<std::size_t>(row_of_[i])] = c;
-  }
-  ppe_.set_row_sizes(row_sizes_);
-  rhs_.resize(rows);
-  source_.resize(rows);
-  sol_.resize(rows);
-  // The divergence sees boundary particles moving at u_wall + dt g: gravity's push into a wall is
-  // balanced by the hydrostatic extrapolation above, and only the flow's own motion relative to
-  // the wall drives the pressure there. A fluid at rest is then an exact discrete equilibrium.
-  u_div_.resize(n);
-#pragma omp parallel for schedule(static)
-  for (std::size_t i = 0; i < n; ++i)
-    u_div_[i] = is_fluid(kind[i]) ? u_star_[i] : u_star_[i] + dt * s_.gravity;
-  const double n0 = k_density_.n0;
-#pragma omp parallel for schedule(static)
-  for (std::size_t i = 0; i < n; ++i) {
-    const int r = row_of_[i];
-    if (r < 0) continue;
-    int* col = ppe_.columns(r);
-    double* val = ppe_.values(r);
-    int k = 0;
-    // -<lap p> + (alpha rho/dt^2) p = -source: symmetric positive definite.
-    double diag = s_.source == PpeSource::mixed ? s_.compressibility * rho / (dt * dt) : 0.0;
-    // Neighbours outside the system (dummy and idle wall particles) take the hydrostatic
-    // extrapolation p_i + rho g . r_ij: the wall condition dp/dn = rho g . n, for walls at rest.
-    // The rest of the wall condition, rho/dt (u - u_wall) . n, comes from the divergence below.
-    double boundary = 0.0;
-    nb.for_each(i, k_laplacian_.re, all_neighbors,
-                [&](std::size_t j, const Vec<D>& rij, double, double w) {
-                  if (in_system[j] < 0) {
-                    boundary += coef * w * rho * dot(s_.gravity, rij);
-                    return;
-                  }
-                  diag += coef * w;
-                  if (in_system[j] == 1) {
-                    col[k] = row_of_[j];
-                    val[k++] = -coef * w;
-                  }
-                });
-    col[k] = r;
-    val[k++] = diag;
-    place_diagonal(col, val, k);
-    const double compression = (nd[i] - n0) / n0;
-    double source;
-    if (s_.source == PpeSource::mixed) {
-      const double div = divergence(nb, i, k_gradient_, u_div_, all_neighbors);
-      source = rho / dt * div - s_.gamma_s * rho / (dt * dt) * compression;
-    } else {
-      source = -s_.pnd_relaxation * rho / (dt * dt) * compression;
-    }
-    // The compressibility acts on the change of pressure over the step, (alpha rho/dt^2)
-    // (p - p^n), so that it damps the solve without pulling a steady pressure towards zero.
-    source_[r] = source;
-    rhs_[r] = boundary - source +
-              (s_.source == PpeSource::mixed ? s_.compressibility * rho / (dt * dt) * p[i] : 0.0);
-    sol_[r] = p[i];  // warm start from the last pressure
-  }
+    stats_.pinned_clusters += pinned;
+    return pinned > 0;
+  };
+  assemble();
+  if (pin_ungrounded_clusters()) assemble();
   check_finite_system(ppe_, rhs_.data(), 1, "pressure Poisson solve");
   stats_.phase_seconds[phase_ppe_assembly] += seconds_since(assembly_start);
   // The tolerance is tied to the source: the solve stops when its residual is ppe_tolerance of
@@ -530,7 +547,7 @@ void Solver<D>::solve_pressure() {
     throw StepFailure(fmt::format(
         "pressure Poisson solve did not converge at t = {:.6g} s: {} iterations, residual "
         "{:.3g} of the source (tolerance {:.3g}), {} unknowns",
-        time_, st.iterations, stats_.ppe_residual, s_.ppe_tolerance, rows));
+        time_, st.iterations, stats_.ppe_residual, s_.ppe_tolerance, ppe_.rows()));
 #pragma omp parallel for schedule(static)
   for (std::size_t i = 0; i < n; ++i) {
     const int r = row_of_[i];
@@ -555,10 +572,12 @@ void Solver<D>::correct() {
     return is_fluid(kind[j]) || (is_wall(kind[j]) && !surface[j]);
   };
   pmin_.resize(n);
+  if (s_.gradient_form != GradientForm::corrected)  // the corrected form has its own minimum
 #pragma omp parallel for schedule(static)
-  for (std::size_t i = 0; i < n; ++i)
-    pmin_[i] =
-        is_dummy(kind[i]) ? 0.0 : neighborhood_minimum(nb, i, k_gradient_.re, p, pressure_carrier);
+    for (std::size_t i = 0; i < n; ++i)
+      pmin_[i] = is_dummy(kind[i])
+                     ? 0.0
+                     : neighborhood_minimum(nb, i, k_gradient_.re, p, pressure_carrier);
   // Gradients first (at r*), then the moves, so that no particle sees a neighbour already moved.
   scratch_.resize(n);
 #pragma omp parallel for schedule(static)

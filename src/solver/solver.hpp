@@ -125,6 +125,7 @@ class Solver {
   // Solve workspaces, reused every step.
   SpdSystem ppe_, viscous_;
   std::vector<int> row_of_, row_sizes_, unknown_state_;
+  std::vector<char> grounded_;  // PPE rows that touch a surface particle
   Eigen::VectorXd rhs_, sol_, source_;
   std::vector<double> b_visc_, x_visc_;  // viscous right-hand sides and solutions, interleaved
   std::vector<Vec<D>> u_star_, scratch_, u_div_;
