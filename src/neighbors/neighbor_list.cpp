@@ -32,9 +32,10 @@ void NeighborList<D>::build(ParticleSet<D>& particles, const Box<D>& box, double
   for (int k = 0; k < D; ++k) {
     const double L = box.hi[k] - box.lo[k];
     if (!(L > 0.0)) throw std::invalid_argument("neighbour box has zero extent");
-    ncell_[k] = std::max(1, static_cast<int>(std::floor(L / radius)));
-    if (box.periodic[k] && ncell_[k] < 3)
+    if (box.periodic[k] && L < 3.0 * radius)
       throw std::invalid_argument("a periodic length must be at least 3 neighbour radii");
+    // Cells of at least radius / reach: the (2 reach + 1)^D stencil covers the radius.
+    ncell_[k] = std::max(1, static_cast<int>(std::floor(L * reach / radius)));
     cell_size_[k] = L / ncell_[k];
     ncells *= static_cast<std::size_t>(ncell_[k]);
   }
@@ -72,9 +73,9 @@ void NeighborList<D>::build(ParticleSet<D>& particles, const Box<D>& box, double
     for (std::size_t i = 0; i < n; ++i) order_[i] = static_cast<std::uint32_t>(i);
   }
 
-  // The 3^D cells around i's cell, with wrap-around on periodic axes. Along axis 0 the three
-  // cells of a stencil row are consecutive, and after a sort by cell so are their particles: each
-  // row is one range of cells (two where a periodic seam cuts it), visited in ascending order.
+  // The (2 reach + 1)^D cells around i's cell, with wrap-around on periodic axes. Along axis 0
+  // the cells of a stencil row are consecutive, and after a sort by cell so are their particles:
+  // each row is one range of cells (two where a periodic seam cuts it), in ascending order.
   const double r2 = radius * radius;
   auto for_each_neighbor = [&](std::size_t i, auto&& visit) {
     std::size_t ci = cell_of_particle_[i];
@@ -83,7 +84,7 @@ void NeighborList<D>::build(ParticleSet<D>& particles, const Box<D>& box, double
       idx[k] = static_cast<int>(ci % static_cast<std::size_t>(ncell_[k]));
       ci /= static_cast<std::size_t>(ncell_[k]);
     }
-    const int nx = ncell_[0], lo = idx[0] - 1, hi = idx[0] + 1;
+    const int nx = ncell_[0], lo = idx[0] - reach, hi = idx[0] + reach;
     std::array<std::array<int, 2>, 2> runs{};
     int nruns = 0;
     if (!box.periodic[0]) {
@@ -97,14 +98,15 @@ void NeighborList<D>::build(ParticleSet<D>& particles, const Box<D>& box, double
     } else {
       runs[nruns++] = {lo, hi};
     }
-    constexpr int nrows = D == 2 ? 3 : 9;
+    constexpr int width = 2 * reach + 1;
+    constexpr int nrows = D == 2 ? width : width * width;
     for (int s = 0; s < nrows; ++s) {
       int t = s;
       std::size_t row = 0, stride = static_cast<std::size_t>(nx);
       bool inside = true;
       for (int k = 1; k < D; ++k) {
-        int j = idx[k] + (t % 3) - 1;
-        t /= 3;
+        int j = idx[k] + (t % width) - reach;
+        t /= width;
         if (j < 0 || j >= ncell_[k]) {
           if (!box.periodic[k]) {
             inside = false;

@@ -55,6 +55,11 @@ class NeighborList {
     when_disordered,
   };
   static constexpr double disorder_limit = 0.1;
+  // Cells per radius. Cells of radius / 2 with a 5^D stencil search 0.69 (2D) of the candidates
+  // and build the lists 25% faster, but the particles, sorted by cell, then lie in strips half as
+  // thick and the PPE's products lose more than that (dam break 21k, 2 threads, 2026-12-14:
+  // 15.4 s with one cell per radius against 15.9-16.6 s with two).
+  static constexpr int reach = 1;
   void build(ParticleSet<D>& particles, const Box<D>& box, double radius, Sort sort);
   void build(ParticleSet<D>& particles, const Box<D>& box, double radius, bool sort = true) {
     build(particles, box, radius, sort ? Sort::always : Sort::never);
