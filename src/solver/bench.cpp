@@ -137,11 +137,13 @@ int run_bench(const BenchOptions& opt) {
     for (double n : sizes)
       runs.push_back({fmt::format("dambreak_N{:.0e}", n), dambreak,
                       short_dambreak(n, n >= 1e6 ? 5 : 20), threads, pc});
-  // The thread speed-up at about 1e5 particles.
+  // The thread speed-up at about 1e5 particles, with each preconditioner (hypre's AMG runs on one
+  // thread: Debian builds it without OpenMP).
   const double n_speedup = opt.quick ? 1e4 : 1e5;
-  for (int t : {1, 2})
-    runs.push_back({fmt::format("speedup_N{:.0e}_t{}", n_speedup, t), dambreak,
-                    short_dambreak(n_speedup, 20), t});
+  for (const std::string pc : {"jacobi", "amg"})
+    for (int t : {1, 2})
+      runs.push_back({fmt::format("speedup_N{:.0e}_t{}", n_speedup, t), dambreak,
+                      short_dambreak(n_speedup, 20), t, pc});
 
   const fs::path dir = fs::temp_directory_path() / fmt::format("granmps_bench_{}", ::getpid());
   fs::create_directories(dir);
@@ -158,14 +160,14 @@ int run_bench(const BenchOptions& opt) {
   fs::remove_all(dir);
 
   nlohmann::json derived;
-  double t1 = 0, t2 = 0;
-  for (const auto& r : records) {
-    const std::string c = r["case"];
-    if (c.rfind("speedup_", 0) == 0)
-      (r["threads"].get<int>() == 1 ? t1 : t2) = r["loop_wall_seconds"].get<double>();
-  }
-  derived["speedup_1_to_2_threads"] = t2 > 0 ? t1 / t2 : 0.0;
   derived["speedup_particles"] = n_speedup;
+  for (const std::string pc : {"jacobi", "amg"}) {
+    double t1 = 0, t2 = 0;
+    for (const auto& r : records)
+      if (r["case"].get<std::string>().rfind("speedup_", 0) == 0 && r["preconditioner"] == pc)
+        (r["threads"].get<int>() == 1 ? t1 : t2) = r["loop_wall_seconds"].get<double>();
+    derived["speedup_1_to_2_threads_" + pc] = t2 > 0 ? t1 / t2 : 0.0;
+  }
   for (const std::string pc : {"jacobi", "amg"}) {
     std::vector<double> n, t;
     for (const auto& r : records)
@@ -175,8 +177,9 @@ int run_bench(const BenchOptions& opt) {
       }
     derived["ppe_solve_time_exponent_" + pc] = log_log_slope(n, t);
   }
-  fmt::print("\nspeed-up from 1 to 2 threads at N = {:.0e}: {:.2f}x\n", n_speedup,
-             derived["speedup_1_to_2_threads"].get<double>());
+  fmt::print("\nspeed-up from 1 to 2 threads at N = {:.0e}: {:.2f}x (Jacobi), {:.2f}x (AMG)\n",
+             n_speedup, derived["speedup_1_to_2_threads_jacobi"].get<double>(),
+             derived["speedup_1_to_2_threads_amg"].get<double>());
   fmt::print("PPE solve time per step ~ N^p over the sweep: p = {:.2f} (Jacobi), {:.2f} (AMG)\n",
              derived["ppe_solve_time_exponent_jacobi"].get<double>(),
              derived["ppe_solve_time_exponent_amg"].get<double>());
