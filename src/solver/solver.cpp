@@ -202,6 +202,29 @@ void Solver<D>::update_rheology() {
   }
 }
 
+// Numbers the particles that are unknowns of a system (row_of_) and sizes its rows: the diagonal
+// and one entry per unknown neighbour within the Laplacian radius.
+template <int D>
+template <typename IsUnknown>
+int Solver<D>::number_rows(const Neighborhood<D>& nb, IsUnknown&& is_unknown, SpdSystem& system) {
+  const std::size_t n = ps_.size();
+  row_of_.assign(n, -1);
+  int rows = 0;
+  for (std::size_t i = 0; i < n; ++i)
+    if (is_unknown(i)) row_of_[i] = rows++;
+  row_sizes_.assign(static_cast<std::size_t>(rows), 0);
+#pragma omp parallel for schedule(static)
+  for (std::size_t i = 0; i < n; ++i) {
+    if (row_of_[i] < 0) continue;
+    int c = 1;
+    nb.for_each(i, k_laplacian_.re, is_unknown,
+                [&](std::size_t, const Vec<D>&, double, double) { ++c; });
+    row_sizes_[static_cast<std::size_t>(row_of_[i])] = c;
+  }
+  system.set_row_sizes(row_sizes_);
+  return rows;
+}
+
 template <int D>
 void Solver<D>::predict_velocity() {
   const Neighborhood<D> nb{neighbors_, ps_.position()};
@@ -252,21 +275,8 @@ void Solver<D>::predict_velocity() {
 
   // Implicit: (rho/dt) u* - div(eta grad u*) = (rho/dt) u^n + rho g, one SPD solve per component,
   // wall velocities as Dirichlet values.
-  row_of_.assign(n, -1);
-  int rows = 0;
-  for (std::size_t i = 0; i < n; ++i)
-    if (is_fluid(kind[i])) row_of_[i] = rows++;
-  row_sizes_.assign(static_cast<std::size_t>(rows), 0);
-  const auto fluid = [&](std::size_t j) { return is_fluid(kind[j]); };
-#pragma omp parallel for schedule(static)
-  for (std::size_t i = 0; i < n; ++i) {
-    if (row_of_[i] < 0) continue;
-    int c = 1;
-    nb.for_each(i, k_laplacian_.re, fluid,
-                [&](std::size_t, const Vec<D>&, double, double) { ++c; });
-    row_sizes_[static_cast<std::size_t>(row_of_[i])] = c;
-  }
-  viscous_.set_row_sizes(row_sizes_);
+  const int rows = number_rows(
+      nb, [&](std::size_t i) { return is_fluid(kind[i]); }, viscous_);
   // The D right-hand sides and solutions interleaved (component a of row r at r D + a): one CG
   // solves them together, reading the shared matrix once per product for all components.
   b_visc_.resize(static_cast<std::size_t>(rows) * D);
@@ -410,21 +420,8 @@ void Solver<D>::solve_pressure() {
 
   // Rows of the unknowns, with a flag on the rows that touch a Dirichlet (surface) particle.
   const auto assemble = [&] {
-    row_of_.assign(n, -1);
-    int rows = 0;
-    for (std::size_t i = 0; i < n; ++i)
-      if (in_system[i] == 1) row_of_[i] = rows++;
-    row_sizes_.assign(static_cast<std::size_t>(rows), 0);
-    const auto unknown = [&](std::size_t j) { return in_system[j] == 1; };
-#pragma omp parallel for schedule(static)
-    for (std::size_t i = 0; i < n; ++i) {
-      if (row_of_[i] < 0) continue;
-      int c = 1;
-      nb.for_each(i, k_laplacian_.re, unknown,
-                  [&](std::size_t, const Vec<D>&, double, double) { ++c; });
-      row_sizes_[static_cast<std::size_t>(row_of_[i])] = c;
-    }
-    ppe_.set_row_sizes(row_sizes_);
+    const int rows = number_rows(
+        nb, [&](std::size_t i) { return in_system[i] == 1; }, ppe_);
     rhs_.resize(rows);
     source_.resize(rows);
     grounded_.assign(static_cast<std::size_t>(rows), 0);

@@ -108,6 +108,9 @@ class Solver {
   // The first non-finite value of any registered field of a fluid particle, as "velocity of
   // particle 12 at (x, y) m"; empty when every value is finite.
   std::string first_non_finite() const;
+  // Numbers the unknowns of a system and sizes its rows (diagonal and unknown neighbours).
+  template <typename IsUnknown>
+  int number_rows(const Neighborhood<D>& nb, IsUnknown&& is_unknown, SpdSystem& system);
   // Stops a solve before it starts when its matrix or right-hand side holds a NaN or Inf, naming
   // the particle of the first such row and the first non-finite field (b holds per_row
   // right-hand sides per row, interleaved).
