@@ -56,22 +56,27 @@ std::pair<int, int> rows_of_thread(const int* outer, int n, int t, int nt) {
 // Column c stops at |b_c - A x_c| <= tol |b_c| (the recursive residual, as in Eigen's CG).
 template <int K>
 void jacobi_pcg(const SparseMatrix& A, const double* inv_diag, const double* b, double* x,
-                double tol, int max_iter, double* r, double* p, double* q, SolveStats* stats) {
+                double tol, int max_iter, std::vector<double>& work, SolveStats* stats) {
   const int n = static_cast<int>(A.rows());
   const int* outer = A.outerIndexPtr();
   const int* col = A.innerIndexPtr();
   const double* val = A.valuePtr();
   const int max_threads = omp_get_max_threads();
-  // Two buffers of per-thread partials (2 K each), used in turn, so that one barrier per
-  // reduction suffices.
+  // work: the residual, direction and product vectors, then two buffers of per-thread partials
+  // (2 K each), used in turn, so that one barrier per reduction suffices.
   const int stride = 2 * K;
-  std::vector<double> part(static_cast<std::size_t>(2 * stride * max_threads), 0.0);
+  const auto len = static_cast<std::size_t>(K) * static_cast<std::size_t>(n);
+  work.resize(3 * len + static_cast<std::size_t>(2 * stride * max_threads));
+  double* r = work.data();
+  double* p = r + len;
+  double* q = p + len;
+  double* part = q + len;
 #pragma omp parallel
   {
     const int nt = omp_get_num_threads(), t = omp_get_thread_num();
     const auto [lo, hi] = rows_of_thread(outer, n, t, nt);
-    double* part0 = part.data();
-    double* part1 = part.data() + stride * max_threads;
+    double* part0 = part;
+    double* part1 = part + stride * max_threads;
     const auto total = [&](const double* buf, int k) {
       double s = 0.0;
       for (int u = 0; u < nt; ++u) s += buf[stride * u + k];
@@ -326,11 +331,10 @@ SolveStats SpdSystem::solve_prepared(const Eigen::VectorXd& b, Eigen::VectorXd& 
     st.residual = cg.error();
     st.converged = cg.info() == Eigen::Success;
   };
-  if (prepared_ == Preconditioner::jacobi) {
-    work_.resize(3 * A_.rows());
-    jacobi_pcg<1>(A_, inverse_diagonal_.data(), b.data(), x.data(), tolerance, max_iter,
-                  work_.data(), work_.data() + A_.rows(), work_.data() + 2 * A_.rows(), &st);
-  } else if (prepared_ == Preconditioner::ichol)
+  if (prepared_ == Preconditioner::jacobi)
+    jacobi_pcg<1>(A_, inverse_diagonal_.data(), b.data(), x.data(), tolerance, max_iter, work_,
+                  &st);
+  else if (prepared_ == Preconditioner::ichol)
     run(cg_ichol_);
   else
     st = amg_->solve(b, x, tolerance, max_iter);
@@ -345,9 +349,8 @@ std::array<SolveStats, K> SpdSystem::solve_prepared_interleaved(const std::vecto
   const auto n = static_cast<std::size_t>(A_.rows());
   if (n == 0) return st;
   if (prepared_ == Preconditioner::jacobi) {
-    work_.resize(3 * K * n);
-    jacobi_pcg<K>(A_, inverse_diagonal_.data(), b.data(), x.data(), tolerance, max_iter,
-                  work_.data(), work_.data() + K * n, work_.data() + 2 * K * n, st.data());
+    jacobi_pcg<K>(A_, inverse_diagonal_.data(), b.data(), x.data(), tolerance, max_iter, work_,
+                  st.data());
     return st;
   }
   // The other preconditioners take one column at a time.
@@ -363,8 +366,6 @@ std::array<SolveStats, K> SpdSystem::solve_prepared_interleaved(const std::vecto
   return st;
 }
 
-template std::array<SolveStats, 1> SpdSystem::solve_prepared_interleaved<1>(
-    const std::vector<double>&, std::vector<double>&, double, int);
 template std::array<SolveStats, 2> SpdSystem::solve_prepared_interleaved<2>(
     const std::vector<double>&, std::vector<double>&, double, int);
 template std::array<SolveStats, 3> SpdSystem::solve_prepared_interleaved<3>(

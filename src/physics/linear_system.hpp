@@ -58,7 +58,7 @@ class SpdSystem {
   // Jacobi-preconditioned CG of our own (jacobi_pcg in linear_system.cpp): every vector
   // operation runs under OpenMP, fused with the product or the reductions it follows.
   Eigen::VectorXd inverse_diagonal_;
-  std::vector<double> work_;  // its residual, direction and product vectors
+  std::vector<double> work_;  // its vectors and per-thread partial sums, kept between solves
   Eigen::ConjugateGradient<SparseMatrix, Eigen::Lower | Eigen::Upper,
                            Eigen::IncompleteCholesky<double, Eigen::Lower | Eigen::Upper>>
       cg_ichol_;

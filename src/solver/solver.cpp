@@ -418,6 +418,14 @@ void Solver<D>::solve_pressure() {
     in_system[i] = surface[i] ? 0 : 1;
   }
 
+  // The divergence sees boundary particles moving at u_wall + dt g: gravity's push into a wall is
+  // balanced by the hydrostatic extrapolation below, and only the flow's own motion relative to
+  // the wall drives the pressure there. A fluid at rest is then an exact discrete equilibrium.
+  u_div_.resize(n);
+#pragma omp parallel for schedule(static)
+  for (std::size_t i = 0; i < n; ++i)
+    u_div_[i] = is_fluid(kind[i]) ? u_star_[i] : u_star_[i] + dt * s_.gravity;
+
   // Rows of the unknowns, with a flag on the rows that touch a Dirichlet (surface) particle.
   const auto assemble = [&] {
     const int rows = number_rows(
@@ -426,13 +434,6 @@ void Solver<D>::solve_pressure() {
     source_.resize(rows);
     grounded_.assign(static_cast<std::size_t>(rows), 0);
     sol_.resize(rows);
-    // The divergence sees boundary particles moving at u_wall + dt g: gravity's push into a wall is
-    // balanced by the hydrostatic extrapolation above, and only the flow's own motion relative to
-    // the wall drives the pressure there. A fluid at rest is then an exact discrete equilibrium.
-    u_div_.resize(n);
-#pragma omp parallel for schedule(static)
-    for (std::size_t i = 0; i < n; ++i)
-      u_div_[i] = is_fluid(kind[i]) ? u_star_[i] : u_star_[i] + dt * s_.gravity;
     const double n0 = k_density_.n0;
 #pragma omp parallel for schedule(static)
     for (std::size_t i = 0; i < n; ++i) {
@@ -569,12 +570,13 @@ void Solver<D>::correct() {
     return is_fluid(kind[j]) || (is_wall(kind[j]) && !surface[j]);
   };
   pmin_.resize(n);
-  if (s_.gradient_form != GradientForm::corrected)  // the corrected form has its own minimum
+  if (s_.gradient_form != GradientForm::corrected) {  // the corrected form has its own minimum
 #pragma omp parallel for schedule(static)
     for (std::size_t i = 0; i < n; ++i)
       pmin_[i] = is_dummy(kind[i])
                      ? 0.0
                      : neighborhood_minimum(nb, i, k_gradient_.re, p, pressure_carrier);
+  }
   // Gradients first (at r*), then the moves, so that no particle sees a neighbour already moved.
   scratch_.resize(n);
 #pragma omp parallel for schedule(static)
