@@ -69,6 +69,24 @@ TEST(Checkpoint, RoundTripsEveryFieldBitForBit) {
   fs::remove_all(dir);
 }
 
+// The run writes its checkpoints with the particle fields streamed from the set (no copy in
+// memory); the file must be the very bytes of the copied form that the round trip above reads.
+TEST(Checkpoint, StreamedParticlesWriteTheSameBytesAsCopiedOnes) {
+  const fs::path dir = scratch_dir("streamed");
+  ParticleSet<2> a;
+  fill_random(a, 131, 3);
+  Checkpoint meta;
+  meta.reals["solver/time"] = {0.25};
+  meta.texts["note"] = "x";
+  Checkpoint copied = meta;
+  store_particles(a, copied);
+  write_checkpoint(dir / "copied.bin", copied);
+  write_checkpoint(dir / "streamed.bin", meta, a);
+  EXPECT_EQ(slurp(dir / "copied.bin"), slurp(dir / "streamed.bin"));
+  EXPECT_EQ(read_checkpoint(dir / "streamed.bin").real_block("particle/drift").size(), 2u * 131u);
+  fs::remove_all(dir);
+}
+
 // Each damaged file must be refused with a message naming the file and what is wrong.
 TEST(Checkpoint, RefusesCorruptTruncatedForeignAndMismatchedFiles) {
   const fs::path dir = scratch_dir("corrupt");

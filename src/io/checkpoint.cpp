@@ -15,9 +15,10 @@ namespace {
 constexpr char magic[8] = {'G', 'R', 'N', 'M', 'P', 'S', 'C', 'K'};
 enum BlockType : std::uint8_t { real_block_type = 1, int_block_type = 2, text_block_type = 3 };
 
-// FNV-1a, 64 bit: detects truncation and bit rot; not a defence against tampering.
-std::uint64_t checksum(const char* data, std::size_t n) {
-  std::uint64_t h = 14695981039346656037ull;
+// FNV-1a, 64 bit: detects truncation and bit rot; not a defence against tampering. Continues
+// the hash h over n more bytes.
+constexpr std::uint64_t checksum_seed = 14695981039346656037ull;
+std::uint64_t checksum(std::uint64_t h, const char* data, std::size_t n) {
   for (std::size_t i = 0; i < n; ++i) {
     h ^= static_cast<unsigned char>(data[i]);
     h *= 1099511628211ull;
@@ -28,15 +29,6 @@ std::uint64_t checksum(const char* data, std::size_t n) {
 template <typename T>
 void put(std::string& out, const T& v) {
   out.append(reinterpret_cast<const char*>(&v), sizeof(T));
-}
-
-void put_block(std::string& out, BlockType type, const std::string& name, const void* data,
-               std::uint64_t count, std::size_t element_size) {
-  put(out, static_cast<std::uint8_t>(type));
-  put(out, static_cast<std::uint32_t>(name.size()));
-  out += name;
-  put(out, count);
-  out.append(static_cast<const char*>(data), count * element_size);
 }
 
 class Reader {
@@ -104,28 +96,99 @@ const std::string& Checkpoint::text(const std::string& name) const {
   return it->second;
 }
 
-void write_checkpoint(const std::filesystem::path& file, const Checkpoint& c) {
-  std::string payload;
-  put(payload, static_cast<std::uint32_t>(c.reals.size() + c.ints.size() + c.texts.size()));
-  for (const auto& [name, v] : c.reals)
-    put_block(payload, real_block_type, name, v.data(), v.size(), sizeof(double));
-  for (const auto& [name, v] : c.ints)
-    put_block(payload, int_block_type, name, v.data(), v.size(), sizeof(std::int32_t));
-  for (const auto& [name, s] : c.texts)
-    put_block(payload, text_block_type, name, s.data(), s.size(), 1);
+namespace {
 
+// The blocks of a checkpoint being written, by type and (as in the file) by name, viewing data
+// that lives elsewhere: the particle fields are streamed from the particle set, not copied.
+struct BlockView {
+  const void* data;
+  std::uint64_t count;
+};
+struct BlockViews {
+  std::map<std::string, BlockView> reals, ints, texts;
+  std::int32_t particle_count = 0;  // what the block "particle/count" points at
+};
+
+void add_views(const Checkpoint& c, BlockViews& b) {
+  for (const auto& [name, v] : c.reals) b.reals[name] = {v.data(), v.size()};
+  for (const auto& [name, v] : c.ints) b.ints[name] = {v.data(), v.size()};
+  for (const auto& [name, s] : c.texts) b.texts[name] = {s.data(), s.size()};
+}
+
+// Every registered field as "particle/<name>"; a vector field is D doubles per particle in the
+// order of the Vec<D> array itself.
+template <int D>
+void add_particle_views(const ParticleSet<D>& ps, BlockViews& b) {
+  static_assert(sizeof(Vec<D>) == D * sizeof(double), "Vec<D> must be D packed doubles");
+  const std::size_t n = ps.size();
+  b.particle_count = static_cast<std::int32_t>(n);
+  b.ints["particle/count"] = {&b.particle_count, 1};
+  for (const auto& f : ps.scalars()) b.reals["particle/" + f.name] = {f.data.data(), n};
+  for (const auto& f : ps.vectors()) b.reals["particle/" + f.name] = {f.data.data(), n * D};
+  for (const auto& f : ps.ints()) b.ints["particle/" + f.name] = {f.data.data(), n};
+}
+
+// Streams the blocks to the file behind the header, checksumming as it goes: no copy of the
+// payload is held in memory.
+void write_views(const std::filesystem::path& file, const BlockViews& b) {
+  struct Typed {
+    BlockType type;
+    std::size_t element_size;
+    const std::map<std::string, BlockView>* blocks;
+  };
+  const Typed typed[] = {{real_block_type, sizeof(double), &b.reals},
+                         {int_block_type, sizeof(std::int32_t), &b.ints},
+                         {text_block_type, 1, &b.texts}};
+  std::uint64_t payload_size = sizeof(std::uint32_t), block_count = 0;
+  for (const auto& t : typed)
+    for (const auto& [name, v] : *t.blocks) {
+      payload_size += 1 + 4 + name.size() + 8 + v.count * t.element_size;
+      ++block_count;
+    }
   std::string head(magic, sizeof(magic));
   put(head, checkpoint_format_version);
   put(head, std::uint32_t{0});
-  put(head, static_cast<std::uint64_t>(payload.size()));
-  std::string tail;
-  put(tail, checksum(payload.data(), payload.size()));
+  put(head, payload_size);
   write_file_atomically(file, [&](std::ostream& out) {
     out.write(head.data(), static_cast<std::streamsize>(head.size()));
-    out.write(payload.data(), static_cast<std::streamsize>(payload.size()));
-    out.write(tail.data(), static_cast<std::streamsize>(tail.size()));
+    std::uint64_t hash = checksum_seed;
+    const auto emit = [&](const void* data, std::size_t bytes) {
+      out.write(static_cast<const char*>(data), static_cast<std::streamsize>(bytes));
+      hash = checksum(hash, static_cast<const char*>(data), bytes);
+    };
+    std::string block_head;
+    put(block_head, static_cast<std::uint32_t>(block_count));
+    emit(block_head.data(), block_head.size());
+    for (const auto& t : typed)
+      for (const auto& [name, v] : *t.blocks) {
+        block_head.clear();
+        put(block_head, static_cast<std::uint8_t>(t.type));
+        put(block_head, static_cast<std::uint32_t>(name.size()));
+        block_head += name;
+        put(block_head, v.count);
+        emit(block_head.data(), block_head.size());
+        emit(v.data, v.count * t.element_size);
+      }
+    out.write(reinterpret_cast<const char*>(&hash), sizeof(hash));
   });
   sync_file(file);
+}
+
+}  // namespace
+
+void write_checkpoint(const std::filesystem::path& file, const Checkpoint& c) {
+  BlockViews b;
+  add_views(c, b);
+  write_views(file, b);
+}
+
+template <int D>
+void write_checkpoint(const std::filesystem::path& file, const Checkpoint& c,
+                      const ParticleSet<D>& ps) {
+  BlockViews b;
+  add_views(c, b);
+  add_particle_views(ps, b);
+  write_views(file, b);
 }
 
 Checkpoint read_checkpoint(const std::filesystem::path& file) {
@@ -150,7 +213,7 @@ Checkpoint read_checkpoint(const std::filesystem::path& file) {
                                       file.string(), buf.size(), head_size + payload_size + 8));
   std::uint64_t stored;
   std::memcpy(&stored, buf.data() + head_size + payload_size, 8);
-  if (stored != checksum(buf.data() + head_size, payload_size))
+  if (stored != checksum(checksum_seed, buf.data() + head_size, payload_size))
     throw CheckpointError(file.string() + ": checkpoint is corrupt (checksum mismatch)");
 
   Checkpoint c;
@@ -183,16 +246,16 @@ Checkpoint read_checkpoint(const std::filesystem::path& file) {
 
 template <int D>
 void store_particles(const ParticleSet<D>& ps, Checkpoint& c) {
-  const std::size_t n = ps.size();
-  c.ints["particle/count"] = {static_cast<std::int32_t>(n)};
-  for (const auto& f : ps.scalars()) c.reals["particle/" + f.name] = f.data;
-  for (const auto& f : ps.vectors()) {
-    auto& v = c.reals["particle/" + f.name];
-    v.resize(n * D);
-    for (std::size_t i = 0; i < n; ++i)
-      for (int k = 0; k < D; ++k) v[i * D + static_cast<std::size_t>(k)] = f.data[i][k];
+  BlockViews b;
+  add_particle_views(ps, b);
+  for (const auto& [name, v] : b.reals) {
+    const auto* d = static_cast<const double*>(v.data);
+    c.reals[name].assign(d, d + v.count);
   }
-  for (const auto& f : ps.ints()) c.ints["particle/" + f.name] = f.data;
+  for (const auto& [name, v] : b.ints) {
+    const auto* d = static_cast<const std::int32_t*>(v.data);
+    c.ints[name].assign(d, d + v.count);
+  }
 }
 
 template <int D>
@@ -225,6 +288,10 @@ void load_particles(const Checkpoint& c, ParticleSet<D>& ps) {
   }
 }
 
+template void write_checkpoint(const std::filesystem::path&, const Checkpoint&,
+                               const ParticleSet<2>&);
+template void write_checkpoint(const std::filesystem::path&, const Checkpoint&,
+                               const ParticleSet<3>&);
 template void store_particles(const ParticleSet<2>&, Checkpoint&);
 template void store_particles(const ParticleSet<3>&, Checkpoint&);
 template void load_particles(const Checkpoint&, ParticleSet<2>&);

@@ -36,6 +36,11 @@ struct Checkpoint {
 };
 
 void write_checkpoint(const std::filesystem::path& file, const Checkpoint& c);
+// The blocks of c and, as store_particles would name them, every field of ps, streamed from the
+// particle set without a copy (a checkpoint then costs no memory beyond the run's own).
+template <int D>
+void write_checkpoint(const std::filesystem::path& file, const Checkpoint& c,
+                      const ParticleSet<D>& ps);
 // Throws CheckpointError naming the file and what is wrong with it.
 Checkpoint read_checkpoint(const std::filesystem::path& file);
 

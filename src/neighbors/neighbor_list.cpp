@@ -147,6 +147,16 @@ void NeighborList<D>::build(ParticleSet<D>& particles, const Box<D>& box, double
     std::vector<std::int32_t> mine_indices;
     mine_indices.swap(blocks_[ut]);
     mine_indices.clear();
+    // Sized from the last build's mean count with 10% to spare, the old array freed first: growth
+    // by doubling would hold up to three times the list while it copies (at 1e6 particles,
+    // 250 bytes a particle at the peak instead of 120).
+    const auto expected =
+        static_cast<std::size_t>(1.1 * mean_count_ * static_cast<double>(hi - lo));
+    if (expected > 0 &&
+        (mine_indices.capacity() < expected || mine_indices.capacity() > 2 * expected)) {
+      std::vector<std::int32_t>().swap(mine_indices);
+      mine_indices.reserve(expected);
+    }
     for (std::size_t i = lo; i < hi; ++i) {
       const std::size_t start = mine_indices.size();
       for_each_neighbor(
@@ -168,6 +178,7 @@ void NeighborList<D>::build(ParticleSet<D>& particles, const Box<D>& box, double
         blocks_[b].clear();
   }
   for (std::size_t i = 0; i < n; ++i) offsets_[i + 1] += offsets_[i];
+  mean_count_ = n > 0 ? static_cast<double>(offsets_[n]) / static_cast<double>(n) : 0.0;
 }
 
 template <int D>

@@ -87,6 +87,7 @@ class NeighborList {
   std::vector<std::size_t> offsets_;
   std::vector<std::vector<std::int32_t>> blocks_;  // the lists of one thread's particles each
   std::vector<const std::int32_t*> row_begin_;     // where particle i's list starts
+  double mean_count_ = 0.0;  // neighbours per particle at the last build, to size the next
 };
 
 extern template class NeighborList<2>;

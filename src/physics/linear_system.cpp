@@ -280,10 +280,19 @@ SpdSystem::~SpdSystem() = default;
 
 void SpdSystem::set_row_sizes(const std::vector<int>& sizes) {
   const int n = static_cast<int>(sizes.size());
-  A_.resize(n, n);
-  A_.makeCompressed();
   long nnz = 0;
   for (int s : sizes) nnz += s;
+  // The entries are refilled by the caller, so a matrix that must grow is freed before the new
+  // one is allocated (Eigen's growth copies, holding both: at 1e6 particles 350 bytes a particle),
+  // with 5% to spare so that the slow growth of the neighbour counts does not reallocate each step.
+  if (nnz > A_.data().allocatedSize()) {
+    A_ = SparseMatrix();
+    A_.resize(n, n);
+    A_.reserve(nnz + nnz / 20);
+  } else {
+    A_.resize(n, n);
+  }
+  A_.makeCompressed();
   A_.resizeNonZeros(nnz);
   int* outer = A_.outerIndexPtr();
   outer[0] = 0;

@@ -306,8 +306,7 @@ nlohmann::json run(const CaseParams& params, const RunOptions& opt, const fs::pa
   const auto loop0 = Clock::now();
   auto last_checkpoint = loop0;
   const auto save_checkpoint = [&]() {
-    Checkpoint c;
-    store_particles(ps, c);
+    Checkpoint c;  // the run's state; the particle fields are streamed from ps
     c.reals["solver/time"] = {solver.time()};
     c.reals["solver/dt"] = {solver.dt()};
     LoopState now = st;
@@ -318,7 +317,7 @@ nlohmann::json run(const CaseParams& params, const RunOptions& opt, const fs::pa
     c.texts["run/pvd_files"] = join_lines(pvd.files());
     c.texts["case/file"] = params.file;
     c.texts["case/resolved"] = params.to_toml();
-    write_checkpoint(checkpoint_file(dir), c);
+    write_checkpoint(checkpoint_file(dir), c, ps);
     last_checkpoint = Clock::now();
     verbose(fmt::format("checkpoint at t = {} s", solver.time()));
   };

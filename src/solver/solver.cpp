@@ -276,7 +276,7 @@ void Solver<D>::predict_velocity() {
   // Implicit: (rho/dt) u* - div(eta grad u*) = (rho/dt) u^n + rho g, one SPD solve per component,
   // wall velocities as Dirichlet values.
   const int rows = number_rows(
-      nb, [&](std::size_t i) { return is_fluid(kind[i]); }, viscous_);
+      nb, [&](std::size_t i) { return is_fluid(kind[i]); }, system_);
   // The D right-hand sides and solutions interleaved (component a of row r at r D + a): one CG
   // solves them together, reading the shared matrix once per product for all components.
   b_visc_.resize(static_cast<std::size_t>(rows) * D);
@@ -285,8 +285,8 @@ void Solver<D>::predict_velocity() {
   for (std::size_t i = 0; i < n; ++i) {
     const int r = row_of_[i];
     if (r < 0) continue;
-    int* col = viscous_.columns(r);
-    double* val = viscous_.values(r);
+    int* col = system_.columns(r);
+    double* val = system_.values(r);
     int k = 0;
     double diag = rho / dt_;
     Vec<D> rhs = (rho / dt_) * u[i] + rho * s_.gravity;
@@ -309,10 +309,10 @@ void Solver<D>::predict_velocity() {
       x_visc_[static_cast<std::size_t>(r) * D + a] = u[i][a];  // warm start: u^n
     }
   }
-  check_finite_system(viscous_, b_visc_.data(), D, "viscosity solve");
-  viscous_.prepare(s_.viscosity_preconditioner);
-  const auto st = viscous_.solve_prepared_interleaved<D>(b_visc_, x_visc_, s_.viscosity_tolerance,
-                                                         s_.viscosity_max_iterations);
+  check_finite_system(system_, b_visc_.data(), D, "viscosity solve");
+  system_.prepare(s_.viscosity_preconditioner);
+  const auto st = system_.solve_prepared_interleaved<D>(b_visc_, x_visc_, s_.viscosity_tolerance,
+                                                        s_.viscosity_max_iterations);
   for (int a = 0; a < D; ++a) {
     stats_.viscosity_iterations += st[a].iterations;
     if (!st[a].converged)
@@ -429,7 +429,7 @@ void Solver<D>::solve_pressure() {
   // Rows of the unknowns, with a flag on the rows that touch a Dirichlet (surface) particle.
   const auto assemble = [&] {
     const int rows = number_rows(
-        nb, [&](std::size_t i) { return in_system[i] == 1; }, ppe_);
+        nb, [&](std::size_t i) { return in_system[i] == 1; }, system_);
     rhs_.resize(rows);
     source_.resize(rows);
     grounded_.assign(static_cast<std::size_t>(rows), 0);
@@ -439,8 +439,8 @@ void Solver<D>::solve_pressure() {
     for (std::size_t i = 0; i < n; ++i) {
       const int r = row_of_[i];
       if (r < 0) continue;
-      int* col = ppe_.columns(r);
-      double* val = ppe_.values(r);
+      int* col = system_.columns(r);
+      double* val = system_.values(r);
       int k = 0;
       // -<lap p> + (alpha rho/dt^2) p = -source: symmetric positive definite.
       double diag = s_.source == PpeSource::mixed ? s_.compressibility * rho / (dt * dt) : 0.0;
@@ -486,8 +486,8 @@ void Solver<D>::solve_pressure() {
   // flood fill over the matrix's couplings and pin its particle of lowest number density to
   // p = 0, then assemble again (rare: a closed pocket of material).
   const auto pin_ungrounded_clusters = [&] {
-    const SparseMatrix& A = ppe_.matrix();
-    const int rows = ppe_.rows();
+    const SparseMatrix& A = system_.matrix();
+    const int rows = system_.rows();
     std::vector<int> particle_of(static_cast<std::size_t>(rows));
     for (std::size_t i = 0; i < n; ++i)
       if (row_of_[i] >= 0) particle_of[static_cast<std::size_t>(row_of_[i])] = static_cast<int>(i);
@@ -525,7 +525,7 @@ void Solver<D>::solve_pressure() {
   };
   assemble();
   if (pin_ungrounded_clusters()) assemble();
-  check_finite_system(ppe_, rhs_.data(), 1, "pressure Poisson solve");
+  check_finite_system(system_, rhs_.data(), 1, "pressure Poisson solve");
   stats_.phase_seconds[phase_ppe_assembly] += seconds_since(assembly_start);
   // The tolerance is tied to the source: the solve stops when its residual is ppe_tolerance of
   // the source's norm, i.e. when all but that share of the divergence and compression that the
@@ -537,15 +537,16 @@ void Solver<D>::solve_pressure() {
   const double tolerance =
       b_norm > 0.0 ? std::max(s_.ppe_tolerance * source_norm / b_norm, 1e-12) : 1.0;
   SolveStats st;
-  timed(phase_ppe_solve,
-        [&] { st = ppe_.solve(rhs_, sol_, tolerance, s_.ppe_max_iterations, s_.preconditioner); });
+  timed(phase_ppe_solve, [&] {
+    st = system_.solve(rhs_, sol_, tolerance, s_.ppe_max_iterations, s_.preconditioner);
+  });
   stats_.ppe_iterations = st.iterations;
   stats_.ppe_residual = source_norm > 0.0 ? st.residual * b_norm / source_norm : st.residual;
   if (!st.converged)
     throw StepFailure(fmt::format(
         "pressure Poisson solve did not converge at t = {:.6g} s: {} iterations, residual "
         "{:.3g} of the source (tolerance {:.3g}), {} unknowns",
-        time_, st.iterations, stats_.ppe_residual, s_.ppe_tolerance, ppe_.rows()));
+        time_, st.iterations, stats_.ppe_residual, s_.ppe_tolerance, system_.rows()));
 #pragma omp parallel for schedule(static)
   for (std::size_t i = 0; i < n; ++i) {
     const int r = row_of_[i];

@@ -126,7 +126,9 @@ class Solver {
   StepStats stats_;
 
   // Solve workspaces, reused every step.
-  SpdSystem ppe_, viscous_;
+  // The viscous prediction's system, then the PPE's: solved one after the other, they share
+  // storage (at 1e6 particles the second matrix would cost 100 bytes a particle).
+  SpdSystem system_;
   std::vector<int> row_of_, row_sizes_, unknown_state_;
   std::vector<char> grounded_;  // PPE rows that touch a surface particle
   Eigen::VectorXd rhs_, sol_, source_;
