@@ -189,6 +189,37 @@ TEST_P(Ppe, PreparedSolvesSeveralRightHandSides) {
   }
 }
 
+// The viscous prediction solves its D velocity components in one interleaved CG. Each column
+// keeps its own coefficients and sums in the same order as a solve of that column alone, so the
+// answers must agree bit for bit, with each of granmps' own preconditioners (AMG takes the
+// columns one at a time anyway).
+TEST_P(Ppe, InterleavedSolvesEqualOneColumnAtATime) {
+  Assembled a;
+  assemble(a, 30, GetParam(), 1e-3, 17u);
+  const auto n = static_cast<std::size_t>(a.system.rows());
+  constexpr int K = 3;
+  std::vector<double> b(n * K), x(n * K, 0.0);
+  for (int c = 0; c < K; ++c) {
+    const Eigen::VectorXd bc = random_rhs(a.system.rows(), 20u + static_cast<unsigned>(c));
+    for (std::size_t i = 0; i < n; ++i) b[i * K + c] = bc[static_cast<Eigen::Index>(i)];
+  }
+  for (Preconditioner pc : {Preconditioner::jacobi, Preconditioner::ichol}) {
+    SCOPED_TRACE(name_of(pc));
+    a.system.prepare(pc);
+    std::fill(x.begin(), x.end(), 0.0);
+    const auto st = a.system.solve_prepared_interleaved<K>(b, x, 1e-8, 5000);
+    for (int c = 0; c < K; ++c) {
+      Eigen::VectorXd bc(static_cast<Eigen::Index>(n)), xc = Eigen::VectorXd::Zero(bc.size());
+      for (std::size_t i = 0; i < n; ++i) bc[static_cast<Eigen::Index>(i)] = b[i * K + c];
+      const SolveStats one = a.system.solve_prepared(bc, xc, 1e-8, 5000);
+      EXPECT_TRUE(st[c].converged);
+      EXPECT_EQ(st[c].iterations, one.iterations);
+      for (std::size_t i = 0; i < n; ++i) ASSERT_EQ(x[i * K + c], xc[static_cast<Eigen::Index>(i)]);
+      EXPECT_LE(true_residual(a.reference, bc, xc), kResidualFactor * 1e-8);
+    }
+  }
+}
+
 TEST_P(Ppe, ZeroRightHandSideGivesZero) {
   Assembled a;
   assemble(a, 20, GetParam(), 1e-3, 15u);

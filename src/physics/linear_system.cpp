@@ -46,31 +46,124 @@ std::pair<int, int> rows_of_thread(const int* outer, int n, int t, int nt) {
   return {first_row_at(t), t + 1 == nt ? n : first_row_at(t + 1)};
 }
 
-// Jacobi-preconditioned conjugate gradients on a CSR matrix for K right-hand sides at once, in
-// one parallel region. The K systems share the matrix, so the product reads it once for all of
-// them (the viscous prediction solves one per velocity component); each keeps its own CG
-// coefficients and stops on its own. b, x, r, p, q hold the K columns interleaved (entry i of
-// column c at i K + c). The product q = A p is fused with p . q, the updates of x and r with
-// r . z and r . r (z = D^-1 r is never stored): three barriers per iteration. Partial sums are
-// added in thread order, so the result is the same on every run with the same thread count.
-// Column c stops at |b_c - A x_c| <= tol |b_c| (the recursive residual, as in Eigen's CG).
+// sum_k a[k] v[col[k]] over k0 <= k < k1 for K interleaved columns of v, in four interleaved
+// parts: a row's multiply-adds then form four short dependency chains instead of one long one
+// (the triangular solves are a recurrence from row to row, and wait on each row's sum).
 template <int K>
-void jacobi_pcg(const SparseMatrix& A, const double* inv_diag, const double* b, double* x,
-                double tol, int max_iter, std::vector<double>& work, SolveStats* stats) {
+std::array<double, K> row_dot(const double* a, const int* col, int k0, int k1, const double* v) {
+  std::array<std::array<double, K>, 4> part{};
+  int k = k0;
+  for (; k + 3 < k1; k += 4)
+    for (int h = 0; h < 4; ++h)
+      for (int c = 0; c < K; ++c) part[h][c] += a[k + h] * v[col[k + h] * K + c];
+  for (; k < k1; ++k)
+    for (int c = 0; c < K; ++c) part[0][c] += a[k] * v[col[k] * K + c];
+  std::array<double, K> s;
+  for (int c = 0; c < K; ++c) s[c] = (part[0][c] + part[1][c]) + (part[2][c] + part[3][c]);
+  return s;
+}
+
+// The incomplete Cholesky factor IC(0) of the diagonal block [lo, hi) of A: L has the pattern of
+// A's lower triangle inside the block. Its values are stored beside A's (L[k] for A's entry k),
+// so that A's column indices serve both (the diagonal as 1 / L_ii), and L^T too: L_ji in the place
+// of a_ij (j > i), so that both triangular solves gather. Rows are sorted by column, so row i's
+// part of the block is first[i] .. diag[i] - 1 (below the diagonal), diag[i], then diag[i] + 1 ..
+// last[i] - 1 (above). Left-looking: the entries of row i are scattered into w (zero on [lo, hi),
+// and left so), and L_ij = (a_ij - sum_k L_ik L_jk) / L_jj takes the L_ik already final in w. A
+// pivot that is not positive (not met on the MPS matrices, which are M-matrices) falls back to the
+// diagonal of A. cursor (n ints) walks each row's upper part while L^T is filled in row order.
+void factor_block(const int* outer, const int* col, const double* val, int lo, int hi, int* first,
+                  int* diag, int* last, int* cursor, double* L, double* w) {
+  for (int i = lo; i < hi; ++i) {
+    int kb = outer[i];
+    while (kb < outer[i + 1] && col[kb] < lo) ++kb;
+    int kd = kb;
+    while (col[kd] < i) ++kd;  // the diagonal is stored
+    int ke = kd + 1;
+    while (ke < outer[i + 1] && col[ke] < hi) ++ke;
+    first[i] = kb;
+    diag[i] = kd;
+    last[i] = ke;
+    cursor[i] = kd + 1;
+    for (int k = kd + 1; k < ke; ++k) L[k] = 0.0;  // L^T's places, filled by the rows below
+    for (int k = kb; k < kd; ++k) w[col[k]] = val[k];
+    double d = val[kd];
+    for (int k = kb; k < kd; ++k) {
+      const int j = col[k];
+      double s = w[j];
+      for (int m = first[j]; m < diag[j]; ++m) s -= L[m] * w[col[m]];
+      const double lij = s * L[diag[j]];
+      w[j] = lij;
+      L[k] = lij;
+      d -= lij * lij;
+      // L_ij in row j's place for column i: rows come in ascending order, so the cursor of row
+      // j only moves forward (the MPS matrices are structurally symmetric; a missing mirror
+      // entry is skipped rather than overrun).
+      while (cursor[j] < last[j] && col[cursor[j]] < i) ++cursor[j];
+      if (cursor[j] < last[j] && col[cursor[j]] == i) L[cursor[j]] = lij;
+    }
+    L[kd] = 1.0 / std::sqrt(d > 0.0 ? d : val[kd]);  // stored inverted: the solves multiply
+    for (int k = kb; k < kd; ++k) w[col[k]] = 0.0;
+  }
+}
+
+// z = (L L^T)^-1 r on the block [lo, hi), K columns interleaved, and the partials r . z.
+template <int K>
+void apply_block_factor(const int* col, const int* first, const int* diag, const int* last,
+                        const double* L, int lo, int hi, const double* r, double* z,
+                        std::array<double, K>& rz) {
+  for (int i = lo; i < hi; ++i) {
+    const auto s = row_dot<K>(L, col, first[i], diag[i], z);
+    for (int c = 0; c < K; ++c) z[i * K + c] = (r[i * K + c] - s[c]) * L[diag[i]];
+  }
+  for (int i = hi - 1; i >= lo; --i) {
+    const auto s = row_dot<K>(L, col, diag[i] + 1, last[i], z);
+    for (int c = 0; c < K; ++c) {
+      z[i * K + c] = (z[i * K + c] - s[c]) * L[diag[i]];
+      rz[c] += r[i * K + c] * z[i * K + c];
+    }
+  }
+}
+
+// Preconditioned conjugate gradients on a CSR matrix for K right-hand sides at once, in one
+// parallel region, with granmps' two preconditioners: Jacobi, or IC(0) of each thread's diagonal
+// block of rows (block Jacobi with incomplete Cholesky blocks, factorised at the start of the
+// solve by the thread that applies it). The K systems share the matrix, so the product reads it
+// once for all of them (the viscous prediction solves one per velocity component); each keeps its
+// own CG coefficients and stops on its own. b, x, r, p, q (and z for IC) hold the K columns
+// interleaved (entry i of column c at i K + c). The product q = A p is fused with p . q, the
+// updates of x and r with the preconditioner and r . z and r . r (with Jacobi z = D^-1 r is never
+// stored): three barriers per iteration. Partial sums are added in thread order, so the result
+// is the same on every run with the same thread count. Column c stops at |b_c - A x_c| <= tol
+// |b_c| (the recursive residual, as in Eigen's CG).
+template <int K, bool Ichol>
+void pcg(const SparseMatrix& A, const double* inv_diag, const double* b, double* x, double tol,
+         int max_iter, std::vector<double>& work, std::vector<int>& iwork, SolveStats* stats) {
   const int n = static_cast<int>(A.rows());
   const int* outer = A.outerIndexPtr();
   const int* col = A.innerIndexPtr();
   const double* val = A.valuePtr();
   const int max_threads = omp_get_max_threads();
   // work: the residual, direction and product vectors, then two buffers of per-thread partials
-  // (2 K each), used in turn, so that one barrier per reduction suffices.
+  // (2 K each), used in turn, so that one barrier per reduction suffices; for IC also z, the
+  // factor's values (one per stored entry of A) and a zeroed scatter array.
   const int stride = 2 * K;
   const auto len = static_cast<std::size_t>(K) * static_cast<std::size_t>(n);
-  work.resize(3 * len + static_cast<std::size_t>(2 * stride * max_threads));
+  const auto nnz = static_cast<std::size_t>(outer[n]);
+  const std::size_t parts = static_cast<std::size_t>(2 * stride * max_threads);
+  work.resize(3 * len + parts + (Ichol ? len + nnz + static_cast<std::size_t>(n) : 0));
   double* r = work.data();
   double* p = r + len;
   double* q = p + len;
   double* part = q + len;
+  double* z = part + parts;
+  double* L = z + len;
+  double* w = L + nnz;
+  if constexpr (Ichol) iwork.resize(4 * static_cast<std::size_t>(n));
+  int* first = iwork.data();
+  int* diag = first + n;
+  int* last = diag + n;
+  int* cursor = last + n;
 #pragma omp parallel
   {
     const int nt = omp_get_num_threads(), t = omp_get_thread_num();
@@ -82,21 +175,25 @@ void jacobi_pcg(const SparseMatrix& A, const double* inv_diag, const double* b, 
       for (int u = 0; u < nt; ++u) s += buf[stride * u + k];
       return s;
     };
-    // r = b - A x, p = D^-1 r; partials of b . b, r . z and r . r.
+    if constexpr (Ichol) {
+      for (int i = lo; i < hi; ++i) w[i] = 0.0;
+      factor_block(outer, col, val, lo, hi, first, diag, last, cursor, L, w);
+    }
+    // r = b - A x, p = z = M^-1 r; partials of b . b, r . z and r . r.
     std::array<double, K> sb{}, srz{}, srr{};
     for (int i = lo; i < hi; ++i) {
-      std::array<double, K> ax{};
-      for (int k = outer[i]; k < outer[i + 1]; ++k)
-        for (int c = 0; c < K; ++c) ax[c] += val[k] * x[col[k] * K + c];
+      const auto ax = row_dot<K>(val, col, outer[i], outer[i + 1], x);
+      for (int c = 0; c < K; ++c) r[i * K + c] = b[i * K + c] - ax[c];
+    }
+    if constexpr (Ichol) apply_block_factor<K>(col, first, diag, last, L, lo, hi, r, z, srz);
+    for (int i = lo; i < hi; ++i)
       for (int c = 0; c < K; ++c) {
-        const double ri = b[i * K + c] - ax[c];
-        r[i * K + c] = ri;
-        p[i * K + c] = inv_diag[i] * ri;
+        const double ri = r[i * K + c];
+        p[i * K + c] = Ichol ? z[i * K + c] : inv_diag[i] * ri;
         sb[c] += b[i * K + c] * b[i * K + c];
-        srz[c] += ri * p[i * K + c];
+        if constexpr (!Ichol) srz[c] += ri * p[i * K + c];
         srr[c] += ri * ri;
       }
-    }
     for (int c = 0; c < K; ++c) {
       part0[stride * t + c] = sb[c];
       part0[stride * t + K + c] = srz[c];
@@ -124,9 +221,7 @@ void jacobi_pcg(const SparseMatrix& A, const double* inv_diag, const double* b, 
       // q = A p, p . q
       std::array<double, K> spq{};
       for (int i = lo; i < hi; ++i) {
-        std::array<double, K> s{};
-        for (int k = outer[i]; k < outer[i + 1]; ++k)
-          for (int c = 0; c < K; ++c) s[c] += val[k] * p[col[k] * K + c];
+        const auto s = row_dot<K>(val, col, outer[i], outer[i + 1], p);
         for (int c = 0; c < K; ++c) {
           q[i * K + c] = s[c];
           spq[c] += p[i * K + c] * s[c];
@@ -136,16 +231,27 @@ void jacobi_pcg(const SparseMatrix& A, const double* inv_diag, const double* b, 
 #pragma omp barrier
       std::array<double, K> alpha{};
       for (int c = 0; c < K; ++c) alpha[c] = active[c] ? rz[c] / total(part0, c) : 0.0;
-      // x += alpha p, r -= alpha q; partials of r . z and r . r
+      // x += alpha p, r -= alpha q, z = M^-1 r on this thread's rows; partials of r . z, r . r
       std::array<double, K> rz_new{}, rr_new{};
-      for (int i = lo; i < hi; ++i)
-        for (int c = 0; c < K; ++c) {
-          x[i * K + c] += alpha[c] * p[i * K + c];
-          const double ri = r[i * K + c] - alpha[c] * q[i * K + c];
-          r[i * K + c] = ri;
-          rz_new[c] += ri * inv_diag[i] * ri;
-          rr_new[c] += ri * ri;
-        }
+      if constexpr (Ichol) {
+        for (int i = lo; i < hi; ++i)
+          for (int c = 0; c < K; ++c) {
+            x[i * K + c] += alpha[c] * p[i * K + c];
+            const double ri = r[i * K + c] - alpha[c] * q[i * K + c];
+            r[i * K + c] = ri;
+            rr_new[c] += ri * ri;
+          }
+        apply_block_factor<K>(col, first, diag, last, L, lo, hi, r, z, rz_new);
+      } else {
+        for (int i = lo; i < hi; ++i)
+          for (int c = 0; c < K; ++c) {
+            x[i * K + c] += alpha[c] * p[i * K + c];
+            const double ri = r[i * K + c] - alpha[c] * q[i * K + c];
+            r[i * K + c] = ri;
+            rz_new[c] += ri * inv_diag[i] * ri;
+            rr_new[c] += ri * ri;
+          }
+      }
       for (int c = 0; c < K; ++c) {
         part1[stride * t + c] = rz_new[c];
         part1[stride * t + K + c] = rr_new[c];
@@ -166,7 +272,9 @@ void jacobi_pcg(const SparseMatrix& A, const double* inv_diag, const double* b, 
       if (!any || it + 1 == max_iter) break;
       for (int i = lo; i < hi; ++i)
         for (int c = 0; c < K; ++c)
-          if (active[c]) p[i * K + c] = inv_diag[i] * r[i * K + c] + beta[c] * p[i * K + c];
+          if (active[c])
+            p[i * K + c] =
+                (Ichol ? z[i * K + c] : inv_diag[i] * r[i * K + c]) + beta[c] * p[i * K + c];
 #pragma omp barrier  // the product reads p of other threads' rows
     }
     if (t == 0)
@@ -181,12 +289,6 @@ void jacobi_pcg(const SparseMatrix& A, const double* inv_diag, const double* b, 
 
 }  // namespace
 
-// Conjugate gradients preconditioned by one BoomerAMG V-cycle (HMIS coarsening, extended+i
-// interpolation, symmetric hybrid Gauss-Seidel smoothing: hypre's recommended set for 2D and 3D
-// Poisson-like problems; strength threshold 0.5, measured on the 20k dam break to need 9.4
-// iterations per PPE solve against 11.4 at 0.25, as the MPS stencil of ~29 neighbours is dense).
-// The hierarchy is built once per matrix (prepare) and reused for every right-hand side, as the
-// viscous prediction solves one system per velocity component.
 class AmgSolver {
  public:
   AmgSolver() { ensure_mpi(); }
@@ -317,7 +419,7 @@ void SpdSystem::prepare(Preconditioner pc) {
       inverse_diagonal_[i] = d != 0.0 ? 1.0 / d : 1.0;
     }
   } else if (pc == Preconditioner::ichol) {
-    cg_ichol_.compute(A_);
+    // factorised inside the solve, block by block, by the thread that applies it
   } else {
     if (!amg_) amg_ = std::make_unique<AmgSolver>();
     amg_->setup(A_);
@@ -332,19 +434,11 @@ SolveStats SpdSystem::solve_prepared(const Eigen::VectorXd& b, Eigen::VectorXd& 
     x.setZero();
     return st;
   }
-  auto run = [&](auto& cg) {
-    cg.setTolerance(tolerance);
-    cg.setMaxIterations(max_iter);
-    x = cg.solveWithGuess(b, x);
-    st.iterations = static_cast<int>(cg.iterations());
-    st.residual = cg.error();
-    st.converged = cg.info() == Eigen::Success;
-  };
   if (prepared_ == Preconditioner::jacobi)
-    jacobi_pcg<1>(A_, inverse_diagonal_.data(), b.data(), x.data(), tolerance, max_iter, work_,
-                  &st);
+    pcg<1, false>(A_, inverse_diagonal_.data(), b.data(), x.data(), tolerance, max_iter, work_,
+                  iwork_, &st);
   else if (prepared_ == Preconditioner::ichol)
-    run(cg_ichol_);
+    pcg<1, true>(A_, nullptr, b.data(), x.data(), tolerance, max_iter, work_, iwork_, &st);
   else
     st = amg_->solve(b, x, tolerance, max_iter);
   return st;
@@ -358,11 +452,15 @@ std::array<SolveStats, K> SpdSystem::solve_prepared_interleaved(const std::vecto
   const auto n = static_cast<std::size_t>(A_.rows());
   if (n == 0) return st;
   if (prepared_ == Preconditioner::jacobi) {
-    jacobi_pcg<K>(A_, inverse_diagonal_.data(), b.data(), x.data(), tolerance, max_iter, work_,
-                  st.data());
+    pcg<K, false>(A_, inverse_diagonal_.data(), b.data(), x.data(), tolerance, max_iter, work_,
+                  iwork_, st.data());
     return st;
   }
-  // The other preconditioners take one column at a time.
+  if (prepared_ == Preconditioner::ichol) {
+    pcg<K, true>(A_, nullptr, b.data(), x.data(), tolerance, max_iter, work_, iwork_, st.data());
+    return st;
+  }
+  // AMG takes one column at a time.
   Eigen::VectorXd bc(static_cast<Eigen::Index>(n)), xc(static_cast<Eigen::Index>(n));
   for (int c = 0; c < K; ++c) {
     for (std::size_t i = 0; i < n; ++i) {

@@ -1,7 +1,6 @@
 // Symmetric positive definite systems assembled row by row from the neighbour lists straight into
 // CSR storage, and solved with preconditioned conjugate gradients from a warm start.
 #pragma once
-#include <Eigen/IterativeLinearSolvers>
 #include <Eigen/SparseCore>
 #include <array>
 #include <memory>
@@ -55,13 +54,11 @@ class SpdSystem {
  private:
   SparseMatrix A_;
   Preconditioner prepared_ = Preconditioner::jacobi;
-  // Jacobi-preconditioned CG of our own (jacobi_pcg in linear_system.cpp): every vector
-  // operation runs under OpenMP, fused with the product or the reductions it follows.
+  // Conjugate gradients of our own (pcg in linear_system.cpp), with Jacobi or block IC(0): every
+  // vector operation runs under OpenMP, fused with the product or the reductions it follows.
   Eigen::VectorXd inverse_diagonal_;
-  std::vector<double> work_;  // its vectors and per-thread partial sums, kept between solves
-  Eigen::ConjugateGradient<SparseMatrix, Eigen::Lower | Eigen::Upper,
-                           Eigen::IncompleteCholesky<double, Eigen::Lower | Eigen::Upper>>
-      cg_ichol_;
+  std::vector<double> work_;  // its vectors, partial sums and factor, kept between solves
+  std::vector<int> iwork_;    // where the factor's rows start and hold their diagonal
   std::unique_ptr<AmgSolver> amg_;
 };
 
