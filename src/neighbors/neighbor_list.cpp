@@ -77,7 +77,9 @@ void NeighborList<D>::build(ParticleSet<D>& particles, const Box<D>& box, double
   // the cells of a stencil row are consecutive, and after a sort by cell so are their particles:
   // each row is one range of cells (two where a periodic seam cuts it), in ascending order.
   const double r2 = radius * radius;
-  auto for_each_neighbor = [&](std::size_t i, auto&& visit) {
+  const bool any_periodic =
+      std::find(box.periodic.begin(), box.periodic.end(), true) != box.periodic.end();
+  auto for_each_candidate_run = [&](std::size_t i, auto&& run) {
     std::size_t ci = cell_of_particle_[i];
     std::array<int, D> idx{};
     for (int k = 0; k < D; ++k) {
@@ -118,15 +120,9 @@ void NeighborList<D>::build(ParticleSet<D>& particles, const Box<D>& box, double
         stride *= static_cast<std::size_t>(ncell_[k]);
       }
       if (!inside) continue;
-      for (int r = 0; r < nruns; ++r) {
-        const std::uint32_t q_end = cell_start_[row + static_cast<std::size_t>(runs[r][1]) + 1];
-        for (std::uint32_t q = cell_start_[row + static_cast<std::size_t>(runs[r][0])]; q < q_end;
-             ++q) {
-          const std::uint32_t j = order_[q];
-          if (j == i) continue;
-          if (norm2(box.displacement(x[i], x[j])) < r2) visit(j);
-        }
-      }
+      for (int r = 0; r < nruns; ++r)
+        run(cell_start_[row + static_cast<std::size_t>(runs[r][0])],
+            cell_start_[row + static_cast<std::size_t>(runs[r][1]) + 1]);
     }
   };
 
@@ -139,33 +135,48 @@ void NeighborList<D>::build(ParticleSet<D>& particles, const Box<D>& box, double
 #pragma omp parallel num_threads(threads)
   {
     const int nt = omp_get_num_threads(), t = omp_get_thread_num();
-    const std::size_t q = n / static_cast<std::size_t>(nt), rem = n % static_cast<std::size_t>(nt);
+    const std::size_t share = n / static_cast<std::size_t>(nt),
+                      rem = n % static_cast<std::size_t>(nt);
     const auto ut = static_cast<std::size_t>(t);
-    const std::size_t lo = ut * q + std::min(ut, rem), hi = lo + q + (ut < rem ? 1 : 0);
+    const std::size_t lo = ut * share + std::min(ut, rem), hi = lo + share + (ut < rem ? 1 : 0);
     // A thread-local vector (its storage reused from the last build): the vectors' headers sit
     // side by side in blocks_, and pushing through them would share a cache line between threads.
+    // It is kept at its full size; count entries of it are in use.
     std::vector<std::int32_t> mine_indices;
     mine_indices.swap(blocks_[ut]);
-    mine_indices.clear();
     // Sized from the last build's mean count with 10% to spare, the old array freed first: growth
     // by doubling would hold up to three times the list while it copies (at 1e6 particles,
     // 250 bytes a particle at the peak instead of 120).
     const auto expected =
         static_cast<std::size_t>(1.1 * mean_count_ * static_cast<double>(hi - lo));
-    if (expected > 0 &&
-        (mine_indices.capacity() < expected || mine_indices.capacity() > 2 * expected)) {
+    if (expected > 0 && (mine_indices.size() < expected || mine_indices.size() > 2 * expected)) {
       std::vector<std::int32_t>().swap(mine_indices);
-      mine_indices.reserve(expected);
+      mine_indices.resize(expected);
     }
+    std::size_t count = 0;
     for (std::size_t i = lo; i < hi; ++i) {
-      const std::size_t start = mine_indices.size();
-      for_each_neighbor(
-          i, [&](std::uint32_t j) { mine_indices.push_back(static_cast<std::int32_t>(j)); });
+      const std::size_t start = count;
+      const Vec<D> xi = x[i];
+      for_each_candidate_run(i, [&](std::uint32_t q0, std::uint32_t q1) {
+        if (count + (q1 - q0) > mine_indices.size())
+          mine_indices.resize(std::max(2 * mine_indices.size(), count + (q1 - q0)));
+        std::int32_t* out = mine_indices.data();
+        // Every candidate is written and the count advances only for a neighbour: no branch to
+        // mispredict on the one in three candidates that is in range. Without periodic axes the
+        // minimum image is the plain difference (the common case, free of the image's branches).
+        for (std::uint32_t q = q0; q < q1; ++q) {
+          const std::uint32_t j = order_[q];
+          const Vec<D> d = any_periodic ? box.displacement(xi, x[j]) : x[j] - xi;
+          out[count] = static_cast<std::int32_t>(j);
+          count += static_cast<std::size_t>((norm2(d) < r2) & (j != i));
+        }
+      });
       // Ascending neighbour order, independent of the cell visit order (after a sort by cell the
       // visit order is already ascending, away from periodic seams).
       const auto row = mine_indices.begin() + static_cast<std::ptrdiff_t>(start);
-      if (!std::is_sorted(row, mine_indices.end())) std::sort(row, mine_indices.end());
-      offsets_[i + 1] = mine_indices.size() - start;
+      const auto row_end = mine_indices.begin() + static_cast<std::ptrdiff_t>(count);
+      if (!std::is_sorted(row, row_end)) std::sort(row, row_end);
+      offsets_[i + 1] = count - start;
     }
     std::size_t start = 0;  // the array no longer grows: point each particle at its list
     for (std::size_t i = lo; i < hi; ++i) {
