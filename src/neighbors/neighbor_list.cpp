@@ -139,28 +139,32 @@ void NeighborList<D>::build(ParticleSet<D>& particles, const Box<D>& box, double
                       rem = n % static_cast<std::size_t>(nt);
     const auto ut = static_cast<std::size_t>(t);
     const std::size_t lo = ut * share + std::min(ut, rem), hi = lo + share + (ut < rem ? 1 : 0);
-    // A thread-local vector (its storage reused from the last build): the vectors' headers sit
-    // side by side in blocks_, and pushing through them would share a cache line between threads.
-    // It is kept at its full size; count entries of it are in use.
-    std::vector<std::int32_t> mine_indices;
-    mine_indices.swap(blocks_[ut]);
-    // Sized from the last build's mean count with 10% to spare, the old array freed first: growth
-    // by doubling would hold up to three times the list while it copies (at 1e6 particles,
-    // 250 bytes a particle at the peak instead of 120).
+    // The thread's block, moved out while it is filled: the blocks' headers sit side by side in
+    // blocks_, and writing through them would share a cache line between threads. Sized from
+    // the last build's mean count with 10% to spare, the old array freed first: growth by
+    // doubling would hold up to three times the list while it copies (at 1e6 particles, 250
+    // bytes a particle at the peak instead of 120).
+    IndexBlock mine = std::move(blocks_[ut]);
     const auto expected =
         static_cast<std::size_t>(1.1 * mean_count_ * static_cast<double>(hi - lo));
-    if (expected > 0 && (mine_indices.size() < expected || mine_indices.size() > 2 * expected)) {
-      std::vector<std::int32_t>().swap(mine_indices);
-      mine_indices.resize(expected);
+    if (expected > 0 && (mine.capacity < expected || mine.capacity > 2 * expected)) {
+      mine.data.reset();
+      mine.data.reset(new std::int32_t[expected]);
+      mine.capacity = expected;
     }
     std::size_t count = 0;
     for (std::size_t i = lo; i < hi; ++i) {
       const std::size_t start = count;
       const Vec<D> xi = x[i];
       for_each_candidate_run(i, [&](std::uint32_t q0, std::uint32_t q1) {
-        if (count + (q1 - q0) > mine_indices.size())
-          mine_indices.resize(std::max(2 * mine_indices.size(), count + (q1 - q0)));
-        std::int32_t* out = mine_indices.data();
+        if (count + (q1 - q0) > mine.capacity) {  // rare: more neighbours than expected
+          const std::size_t capacity = std::max(2 * mine.capacity, count + (q1 - q0));
+          std::unique_ptr<std::int32_t[]> grown(new std::int32_t[capacity]);
+          std::copy_n(mine.data.get(), count, grown.get());
+          mine.data = std::move(grown);
+          mine.capacity = capacity;
+        }
+        std::int32_t* out = mine.data.get();
         // Every candidate is written and the count advances only for a neighbour: no branch to
         // mispredict on the one in three candidates that is in range. Without periodic axes the
         // minimum image is the plain difference (the common case, free of the image's branches).
@@ -173,20 +177,20 @@ void NeighborList<D>::build(ParticleSet<D>& particles, const Box<D>& box, double
       });
       // Ascending neighbour order, independent of the cell visit order (after a sort by cell the
       // visit order is already ascending, away from periodic seams).
-      const auto row = mine_indices.begin() + static_cast<std::ptrdiff_t>(start);
-      const auto row_end = mine_indices.begin() + static_cast<std::ptrdiff_t>(count);
+      std::int32_t* row = mine.data.get() + start;
+      std::int32_t* row_end = mine.data.get() + count;
       if (!std::is_sorted(row, row_end)) std::sort(row, row_end);
       offsets_[i + 1] = count - start;
     }
     std::size_t start = 0;  // the array no longer grows: point each particle at its list
     for (std::size_t i = lo; i < hi; ++i) {
-      row_begin_[i] = mine_indices.data() + start;
+      row_begin_[i] = mine.data.get() + start;
       start += offsets_[i + 1];
     }
-    blocks_[ut].swap(mine_indices);
+    blocks_[ut] = std::move(mine);
     if (t == 0)  // a team smaller than asked for: the unused blocks hold nothing
       for (std::size_t b = static_cast<std::size_t>(nt); b < blocks_.size(); ++b)
-        blocks_[b].clear();
+        blocks_[b] = IndexBlock{};
   }
   for (std::size_t i = 0; i < n; ++i) offsets_[i + 1] += offsets_[i];
   mean_count_ = n > 0 ? static_cast<double>(offsets_[n]) / static_cast<double>(n) : 0.0;
@@ -198,8 +202,8 @@ std::size_t NeighborList<D>::memory_bytes() const {
          cell_of_particle_.capacity() * sizeof(std::uint32_t) +
          order_.capacity() * sizeof(std::uint32_t) + offsets_.capacity() * sizeof(std::size_t) +
          std::accumulate(blocks_.begin(), blocks_.end(), std::size_t{0},
-                         [](std::size_t s, const std::vector<std::int32_t>& b) {
-                           return s + b.capacity() * sizeof(std::int32_t);
+                         [](std::size_t s, const IndexBlock& b) {
+                           return s + b.capacity * sizeof(std::int32_t);
                          }) +
          row_begin_.capacity() * sizeof(const std::int32_t*);
 }

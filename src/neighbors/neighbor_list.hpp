@@ -3,6 +3,7 @@
 #pragma once
 #include <array>
 #include <cstdint>
+#include <memory>
 #include <vector>
 
 #include "core/particles.hpp"
@@ -85,8 +86,14 @@ class NeighborList {
   std::vector<std::uint32_t> cell_of_particle_;
   std::vector<std::uint32_t> order_;
   std::vector<std::size_t> offsets_;
-  std::vector<std::vector<std::int32_t>> blocks_;  // the lists of one thread's particles each
-  std::vector<const std::int32_t*> row_begin_;     // where particle i's list starts
+  // The lists of one thread's particles each, in an array allocated without zero-filling: pages
+  // beyond the lists in use are never touched and cost no resident memory.
+  struct IndexBlock {
+    std::unique_ptr<std::int32_t[]> data;
+    std::size_t capacity = 0;
+  };
+  std::vector<IndexBlock> blocks_;
+  std::vector<const std::int32_t*> row_begin_;  // where particle i's list starts
   double mean_count_ = 0.0;  // neighbours per particle at the last build, to size the next
 };
 
