@@ -202,8 +202,9 @@ std::vector<KeySpec> make_keys() {
       integer("numerics.viscosity_max_iterations", 5000, 1, 1e7, "viscous solve iteration limit"));
   k.push_back(choice("numerics.preconditioner", "auto", {"auto", "jacobi", "ichol", "amg"},
                      "preconditioner of the PPE's conjugate gradients: Jacobi, incomplete "
-                     "Cholesky (Eigen), hypre's BoomerAMG algebraic multigrid, or auto (Jacobi "
-                     "up to 40,000 unknowns, AMG above: measured by granmps bench)"));
+                     "Cholesky IC(0) on each thread's block of rows, hypre's BoomerAMG algebraic "
+                     "multigrid, or auto (Jacobi up to 40,000 unknowns, AMG above: measured by "
+                     "granmps bench)"));
   k.push_back(choice("numerics.viscosity_preconditioner", "jacobi", {"jacobi", "ichol", "amg"},
                      "preconditioner of the implicit viscous solves"));
   k.push_back(num("numerics.courant_limit", "", 1.0, 0.0, 10.0,
