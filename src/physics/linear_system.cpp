@@ -233,25 +233,15 @@ void pcg(const SparseMatrix& A, const double* inv_diag, const double* b, double*
       for (int c = 0; c < K; ++c) alpha[c] = active[c] ? rz[c] / total(part0, c) : 0.0;
       // x += alpha p, r -= alpha q, z = M^-1 r on this thread's rows; partials of r . z, r . r
       std::array<double, K> rz_new{}, rr_new{};
-      if constexpr (Ichol) {
-        for (int i = lo; i < hi; ++i)
-          for (int c = 0; c < K; ++c) {
-            x[i * K + c] += alpha[c] * p[i * K + c];
-            const double ri = r[i * K + c] - alpha[c] * q[i * K + c];
-            r[i * K + c] = ri;
-            rr_new[c] += ri * ri;
-          }
-        apply_block_factor<K>(col, first, diag, last, L, lo, hi, r, z, rz_new);
-      } else {
-        for (int i = lo; i < hi; ++i)
-          for (int c = 0; c < K; ++c) {
-            x[i * K + c] += alpha[c] * p[i * K + c];
-            const double ri = r[i * K + c] - alpha[c] * q[i * K + c];
-            r[i * K + c] = ri;
-            rz_new[c] += ri * inv_diag[i] * ri;
-            rr_new[c] += ri * ri;
-          }
-      }
+      for (int i = lo; i < hi; ++i)
+        for (int c = 0; c < K; ++c) {
+          x[i * K + c] += alpha[c] * p[i * K + c];
+          const double ri = r[i * K + c] - alpha[c] * q[i * K + c];
+          r[i * K + c] = ri;
+          if constexpr (!Ichol) rz_new[c] += ri * inv_diag[i] * ri;
+          rr_new[c] += ri * ri;
+        }
+      if constexpr (Ichol) apply_block_factor<K>(col, first, diag, last, L, lo, hi, r, z, rz_new);
       for (int c = 0; c < K; ++c) {
         part1[stride * t + c] = rz_new[c];
         part1[stride * t + K + c] = rr_new[c];
@@ -289,6 +279,12 @@ void pcg(const SparseMatrix& A, const double* inv_diag, const double* b, double*
 
 }  // namespace
 
+// Conjugate gradients preconditioned by one BoomerAMG V-cycle (HMIS coarsening, extended+i
+// interpolation, symmetric hybrid Gauss-Seidel smoothing: hypre's recommended set for 2D and 3D
+// Poisson-like problems; strength threshold 0.5, measured on the 20k dam break to need 9.4
+// iterations per PPE solve against 11.4 at 0.25, as the MPS stencil of ~29 neighbours is dense).
+// The hierarchy is built once per matrix (prepare) and reused for every right-hand side, as the
+// viscous prediction solves one system per velocity component.
 class AmgSolver {
  public:
   AmgSolver() { ensure_mpi(); }
@@ -434,13 +430,10 @@ SolveStats SpdSystem::solve_prepared(const Eigen::VectorXd& b, Eigen::VectorXd& 
     x.setZero();
     return st;
   }
-  if (prepared_ == Preconditioner::jacobi)
-    pcg<1, false>(A_, inverse_diagonal_.data(), b.data(), x.data(), tolerance, max_iter, work_,
-                  iwork_, &st);
-  else if (prepared_ == Preconditioner::ichol)
-    pcg<1, true>(A_, nullptr, b.data(), x.data(), tolerance, max_iter, work_, iwork_, &st);
-  else
-    st = amg_->solve(b, x, tolerance, max_iter);
+  if (prepared_ == Preconditioner::amg) return amg_->solve(b, x, tolerance, max_iter);
+  (prepared_ == Preconditioner::ichol ? pcg<1, true> : pcg<1, false>)(A_, inverse_diagonal_.data(),
+                                                                      b.data(), x.data(), tolerance,
+                                                                      max_iter, work_, iwork_, &st);
   return st;
 }
 
@@ -451,13 +444,11 @@ std::array<SolveStats, K> SpdSystem::solve_prepared_interleaved(const std::vecto
   std::array<SolveStats, K> st{};
   const auto n = static_cast<std::size_t>(A_.rows());
   if (n == 0) return st;
-  if (prepared_ == Preconditioner::jacobi) {
-    pcg<K, false>(A_, inverse_diagonal_.data(), b.data(), x.data(), tolerance, max_iter, work_,
-                  iwork_, st.data());
-    return st;
-  }
-  if (prepared_ == Preconditioner::ichol) {
-    pcg<K, true>(A_, nullptr, b.data(), x.data(), tolerance, max_iter, work_, iwork_, st.data());
+  if (prepared_ != Preconditioner::amg) {
+    (prepared_ == Preconditioner::ichol ? pcg<K, true>
+                                        : pcg<K, false>)(A_, inverse_diagonal_.data(), b.data(),
+                                                         x.data(), tolerance, max_iter, work_,
+                                                         iwork_, st.data());
     return st;
   }
   // AMG takes one column at a time.
