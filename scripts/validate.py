@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Validation: runs the shipped cases and prints a table of result against reference (Martin &
-Moyce 1952; Lube et al. 2005; the Bagnold solution of METHOD.md section 6; the seed's linear
-velocity profile in the flowing layer). `granmps validate` runs it (full resolution, tens of
+Moyce 1952; Lube et al. 2005; the exact Nusselt film; the Bagnold solution of METHOD.md section 6;
+the seed's linear velocity profile in the flowing layer). `granmps validate` runs it (full resolution, tens of
 minutes); `granmps validate --quick` at half the resolution. Exit status 0 when every row holds."""
 import csv, json, math, os, subprocess, sys
 
@@ -113,9 +113,19 @@ for case, a in (("column_a1.25.toml", 1.25), ("column_a5.toml", 5.0), ("column_a
 ratio = runouts[5.0] / runouts[1.25]
 rows.append(("runout(5)/runout(1.25)", ratio, 5 ** (2 / 3) * 1.9 / 1.5, "2.8-4.2", 2.8 <= ratio <= 4.2))
 
-# Bagnold: steady flow down a 25 degree incline against METHOD.md section 6; at 20 degrees (below
-# the friction angle, 20.9 degrees) the layer comes to rest.
-s25, ts25 = run("incline_bagnold.toml", "incline_25")
+# The same incline with a Newtonian fluid: the steady Nusselt film, u = (g sin(theta)/nu)(h z -
+# z^2/2); the fastest particles are the top row, half a spacing below the surface.
+sn, tsn = run("incline_newtonian.toml", "incline_newtonian")
+l0n = sn["spacing_m"]
+zt = 0.03 - 0.5 * l0n
+u_film = 9.81 * math.sin(math.radians(25.0)) / (2.8 / 1500.0) * (0.03 * zt - 0.5 * zt * zt)
+un = float(tsn[-1]["max_speed_m_s"])
+rows.append(("Nusselt film, top-row speed at 25 deg (m/s)", un, u_film, "2.5%", abs(un / u_film - 1) <= 0.025))
+
+# Bagnold: steady flow down a 25 degree incline against METHOD.md section 6 (10 s: the layer is
+# then within 2% per second of its steady speed); at 20 degrees (below the friction angle,
+# 20.9 degrees) the layer comes to rest.
+s25, ts25 = run("incline_bagnold.toml", "incline_25", "case.end_time=10.0", "output.interval=0.5")
 mu_s, mu_2, I0, d, phi, g = 0.38186, 0.64347, 0.279, 0.5e-3, 0.6, 9.81
 th = math.radians(25.0)
 I_th = I0 * (math.tan(th) - mu_s) / (mu_2 - math.tan(th))

@@ -141,6 +141,54 @@ TEST(GranularValidation, LayerBelowFrictionAngleComesToRest) {
   EXPECT_LT(speed, 0.01 * u_surface_25);
 }
 
+// The incline with a Newtonian fluid: the steady Nusselt film u(z) = (rho g sin(theta)/eta)
+// (h z - z^2/2) checks the implicit viscous solve and the no-slip base by themselves (the Bagnold
+// profile adds the rheology on top; see docs/method.md, Known limits). 15 particles deep for CI,
+// 1.5 s: the slowest mode decays with 4 h^2/(pi^2 nu) = 0.2 s, so the film is steady to 1e-3.
+TEST(GranularValidation, NewtonianFilmOnInclineMatchesNusselt) {
+  const CaseParams p =
+      parse_case((kSourceDir / "cases" / "incline_newtonian.toml").string(),
+                 {"numerics.spacing=2e-3", "case.end_time=1.5", "output.interval=0.5"});
+  const RunOutput r = run_and_load(p, "nusselt", 1);
+  ASSERT_EQ(r.summary.at("status"), "completed") << r.failure;
+  const double l0 = 2e-3, h = 0.03, theta = 25.0 * M_PI / 180.0;
+  const double accel_over_nu = 1500.0 * 9.81 * std::sin(theta) / 2.8;
+  const auto exact = [&](double z) { return accel_over_nu * (h * z - 0.5 * z * z); };
+  // Rows of the lattice (the film stays layered): mean u of each row at its mean height.
+  std::map<long, std::pair<double, double>> sum;  // row -> (sum y, sum u)
+  std::map<long, int> count;
+  const auto& f = r.last_frame;
+  for (std::size_t i = 0; i < f.points.size(); ++i) {
+    if (f.scalars.at("kind")[i] != 0.0) continue;
+    const long row = std::lround(f.points[i][1] / l0 - 0.5);
+    sum[row].first += f.points[i][1];
+    sum[row].second += f.vectors.at("velocity")[i][0];
+    ++count[row];
+  }
+  double err2 = 0.0, u_top = 0.0, z_top = 0.0;
+  for (const auto& [row, s] : sum) {
+    const double z = s.first / count[row], u = s.second / count[row];
+    err2 += (u - exact(z)) * (u - exact(z));
+    u_top = u;
+    z_top = z;
+  }
+  const double u_surface = exact(h);
+  const double l2 = std::sqrt(err2 / static_cast<double>(sum.size())) / u_surface;
+  const double top_error = std::abs(u_top / exact(z_top) - 1.0);
+  std::printf(
+      "  Nusselt film, %zu rows: surface row %.4f m/s (exact %.4f), L2 error %.2f%% of the "
+      "surface speed %.4f m/s\n",
+      sum.size(), u_top, exact(z_top), 100.0 * l2, u_surface);
+  // The exact profile is quadratic, which the Laplacian reproduces on the lattice interior; what
+  // is left comes from the base's mirrored velocity and the one-sided stencils of the top rows,
+  // O(l0/h): measured 1.0% at 15 particles deep and 0.3% at 30 (2026-12-14). 2.5% leaves room
+  // for that and fails on a real fault: a wall particle counted once instead of twice (the no-slip
+  // plane moved to the wall particles) makes the film 10% faster at the surface (measured), a
+  // wrong lambda or n0 scales the whole profile.
+  EXPECT_LT(l2, 0.025);
+  EXPECT_LT(top_error, 0.025);
+}
+
 // tau_xy on the mirrored sections x = +-0.5, 1, 2 L0 of a symmetric collapse (a = 2, CI
 // resolution). Issue #3: antisymmetric about the axis (mean |tau(x) + tau(-x)| below 10% of the
 // mean |tau|) and small on the axis compared with the flanks.
