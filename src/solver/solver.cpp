@@ -150,7 +150,8 @@ void Solver<D>::update_rheology() {
   auto& mu = ps_.scalar("mu");
   auto& phi = ps_.scalar("phi");
   auto& tau_xy = ps_.scalar("tau_xy");
-  const auto pressure_carrier = [&](std::size_t j) { return !is_dummy(kind[j]); };
+  const auto& surface = ps_.integer("free_surface");
+  const auto pressure_carrier = this->pressure_carrier();
   const std::size_t n = ps_.size();
   // A constant viscosity needs neither |gamma| nor p+ (unless Coulomb walls read p+): they are
   // then computed only for the steps whose state is written.
@@ -161,7 +162,15 @@ void Solver<D>::update_rheology() {
     for (std::size_t i = 0; i < n; ++i) eta[i] = is_fluid(kind[i]) ? eta_fluid : 0.0;
     return;
   }
+  // MPS puts p = 0 at the centres of surface particles, half a spacing below the material's
+  // surface, where the overburden is rho g l0 / 2: p+ counts a surface particle with that, so that
+  // a layer one particle thick keeps the friction its weight gives it. Below the surface rows the
+  // PPE's pressure carries the weight as it is (shifting every particle by rho g l0 / 2 instead
+  // raised p+ by 3% at mid-depth of a layer 30 particles deep; docs/method.md, Known limits).
   const double surface_overburden = 0.5 * s_.density * norm(s_.gravity) * s_.spacing;
+  const auto smoothing_pressure = [&](std::size_t j) {
+    return is_fluid(kind[j]) && surface[j] ? surface_overburden : std::max(p[j], 0.0);
+  };
 
   // Smoothed, non-negative rheology pressure p+ = sum p+_j w / sum w over the neighbours, so that
   // the PPE's particle noise does not drive the viscosity.
@@ -175,12 +184,9 @@ void Solver<D>::update_rheology() {
     nb.for_each(i, k_gradient_.re, pressure_carrier,
                 [&](std::size_t j, const Vec<D>&, double, double w) {
                   sw += w;
-                  swp += w * std::max(p[j], 0.0);
+                  swp += w * smoothing_pressure(j);
                 });
-    // MPS puts p = 0 at the centres of surface particles, half a spacing below the material's
-    // surface: add that half spacing of overburden, so that a surface or basal layer one
-    // particle thick keeps the friction its weight gives it.
-    p_plus[i] = (sw > 0.0 ? swp / sw : std::max(p[i], 0.0)) + surface_overburden;
+    p_plus[i] = sw > 0.0 ? swp / sw : smoothing_pressure(i);
   }
 
 #pragma omp parallel for schedule(static)
@@ -564,12 +570,7 @@ void Solver<D>::correct() {
   auto& x = ps_.position();
   auto& u = ps_.velocity();
   const std::size_t n = ps_.size();
-  // Wall particles on the free surface (above the water line) stand for air at p = 0: they
-  // carry no pressure information for the fluid and would bend the gradient at its surface.
-  const auto& surface = ps_.integer("free_surface");
-  const auto pressure_carrier = [&](std::size_t j) {
-    return is_fluid(kind[j]) || (is_wall(kind[j]) && !surface[j]);
-  };
+  const auto pressure_carrier = this->pressure_carrier();
   pmin_.resize(n);
   if (s_.gradient_form != GradientForm::corrected) {  // the corrected form has its own minimum
 #pragma omp parallel for schedule(static)

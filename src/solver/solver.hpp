@@ -97,6 +97,14 @@ class Solver {
   void shift();
   void check_state() const;
   void remove_escaped();
+  // The particles whose pressure the fluid reads (pressure gradient, rheology pressure): fluid
+  // particles, and wall particles below the free surface. Wall particles on the surface (above
+  // the material) stand for air at p = 0 and would bend the gradient at the material's surface.
+  auto pressure_carrier() {
+    return [&kind = ps_.kind(), &surface = ps_.integer("free_surface")](std::size_t j) {
+      return is_fluid(kind[j]) || (is_wall(kind[j]) && !surface[j]);
+    };
+  }
   // Runs one phase of the step and adds its wall time to stats_.phase_seconds.
   template <typename F>
   void timed(Phase phase, F&& f) {
