@@ -136,14 +136,21 @@ Mat<D> corrective_matrix(const Neighborhood<D>& nb, std::size_t i, const KernelR
   return C;
 }
 
+inline constexpr auto no_neighbor = [](std::size_t) { return false; };
+
 // Velocity gradient G(a,b) = du_a/dx_b. Plain: (d/n0) sum (u_j - u_i) (x) r_ij w / r^2.
-// Corrected: (1/n0) sum (u_j - u_i) (x) (C r_ij) w / r^2.
-template <int D, typename Keep>
+// Corrected: (1/n0) sum (u_j - u_i) (x) (C r_ij) w / r^2. Neighbours for which mirrored(j) holds
+// (no-slip wall particles) carry the mirrored velocity 2 u_j - u_i, as in the viscous term: the
+// no-slip plane then lies on the wall face, half a spacing from the first particle row, rather
+// than on the wall particles' centres.
+template <int D, typename Keep, typename Mirrored = decltype(no_neighbor)&>
 Mat<D> velocity_gradient(const Neighborhood<D>& nb, std::size_t i, const KernelRadius& kr,
-                         const std::vector<Vec<D>>& u, bool corrected, Keep&& keep) {
+                         const std::vector<Vec<D>>& u, bool corrected, Keep&& keep,
+                         Mirrored&& mirrored = no_neighbor) {
   Mat<D> S = Mat<D>::zero();
   nb.for_each(i, kr.re, keep, [&](std::size_t j, const Vec<D>& rij, double r2, double w) {
-    add_outer(S, u[j] - u[i], rij, w / r2);
+    const double factor = mirrored(j) ? 2.0 : 1.0;  // (2 u_j - u_i) - u_i = 2 (u_j - u_i)
+    add_outer(S, u[j] - u[i], rij, factor * w / r2);
   });
   if (!corrected) {
     for (int a = 0; a < D; ++a)

@@ -189,14 +189,20 @@ void Solver<D>::update_rheology() {
     p_plus[i] = sw > 0.0 ? swp / sw : smoothing_pressure(i);
   }
 
+  // |gamma| sees the walls as the viscous term does (predict_velocity): mirrored, except the base
+  // under Coulomb friction, where the material may slip.
+  const auto& group = ps_.integer("group");
+  const auto no_slip_wall = [&](std::size_t j) {
+    return !is_fluid(kind[j]) && !(s_.wall_friction == WallFriction::coulomb && group[j] == 0);
+  };
 #pragma omp parallel for schedule(static)
   for (std::size_t i = 0; i < n; ++i) {
     if (!is_fluid(kind[i])) {
       shear_rate[i] = eta[i] = I[i] = mu[i] = phi[i] = tau_xy[i] = 0.0;
       continue;
     }
-    const Mat<D> G =
-        velocity_gradient(nb, i, k_gradient_, u, s_.corrected_velocity_gradient, all_neighbors);
+    const Mat<D> G = velocity_gradient(nb, i, k_gradient_, u, s_.corrected_velocity_gradient,
+                                       all_neighbors, no_slip_wall);
     const double rate = granmps::shear_rate(G);
     const RheologyState st = rheology_->evaluate(rate, p_plus[i]);
     shear_rate[i] = rate;
