@@ -191,10 +191,8 @@ void Solver<D>::update_rheology() {
 
   // |gamma| sees the walls as the viscous term does (predict_velocity): mirrored, except the base
   // under Coulomb friction, where the material may slip.
-  const auto& group = ps_.integer("group");
-  const auto no_slip_wall = [&](std::size_t j) {
-    return !is_fluid(kind[j]) && !(s_.wall_friction == WallFriction::coulomb && group[j] == 0);
-  };
+  const auto slips = coulomb_base();
+  const auto no_slip_wall = [&](std::size_t j) { return !is_fluid(kind[j]) && !slips(j); };
 #pragma omp parallel for schedule(static)
   for (std::size_t i = 0; i < n; ++i) {
     if (!is_fluid(kind[i])) {
@@ -241,7 +239,7 @@ template <int D>
 void Solver<D>::predict_velocity() {
   const Neighborhood<D> nb{neighbors_, ps_.position()};
   const auto& kind = ps_.kind();
-  const auto& group = ps_.integer("group");
+  const auto slips = coulomb_base();
   const auto& u = ps_.velocity();
   const auto& eta = ps_.scalar("eta");
   const auto& p_plus = ps_.scalar("p_plus");
@@ -258,7 +256,7 @@ void Solver<D>::predict_velocity() {
   // over the distance to the wall particle).
   const auto pair_viscosity = [&](std::size_t i, std::size_t j, const Vec<D>& rij, double r2) {
     if (is_fluid(kind[j])) return harmonic_mean(eta[i], eta[j]);
-    if (s_.wall_friction == WallFriction::coulomb && group[j] == 0) {
+    if (slips(j)) {
       Vec<D> du = u[i] - u[j];
       du -= (dot(du, rij) / r2) * rij;
       const double slip_rate = 2.0 * norm(du) / std::sqrt(r2);

@@ -105,6 +105,12 @@ class Solver {
       return is_fluid(kind[j]) || (is_wall(kind[j]) && !surface[j]);
     };
   }
+  // Whether wall particle j belongs to the base under Coulomb friction, where the material may
+  // slip: the viscous term caps its pair viscosity and |gamma| does not mirror it.
+  auto coulomb_base() {
+    return [coulomb = s_.wall_friction == WallFriction::coulomb,
+            &group = ps_.integer("group")](std::size_t j) { return coulomb && group[j] == 0; };
+  }
   // Runs one phase of the step and adds its wall time to stats_.phase_seconds.
   template <typename F>
   void timed(Phase phase, F&& f) {
