@@ -190,6 +190,39 @@ TEST(GranularValidation, NewtonianFilmOnInclineMatchesNusselt) {
   EXPECT_LT(top_error, 0.025);
 }
 
+// Coulomb friction on the base: a viscous plug on the 25 deg incline with mu_w = 0.1 slides at
+// g (sin theta - mu_w cos theta) (its momentum balance, whatever its inner shear). 15 particles
+// deep, 0.3 s from rest.
+TEST(GranularValidation, PlugOnCoulombBaseSlidesAtItsFrictionAcceleration) {
+  const double mu_w = 0.1, t_end = 0.3, theta = 25.0 * M_PI / 180.0;
+  const CaseParams p =
+      parse_case((kSourceDir / "cases" / "incline_newtonian.toml").string(),
+                 {"numerics.spacing=2e-3", "case.end_time=0.3", "output.interval=0.3",
+                  "material.viscosity=20.0", "material.wall_friction=coulomb",
+                  fmt::format("material.wall_friction_coefficient={}", mu_w)});
+  const RunOutput r = run_and_load(p, "coulomb", 1);
+  ASSERT_EQ(r.summary.at("status"), "completed") << r.failure;
+  double sum_u = 0.0;
+  int fluid = 0;
+  const auto& f = r.last_frame;
+  for (std::size_t i = 0; i < f.points.size(); ++i)
+    if (f.scalars.at("kind")[i] == 0.0) {
+      sum_u += f.vectors.at("velocity")[i][0];
+      ++fluid;
+    }
+  const double exact = 9.81 * (std::sin(theta) - mu_w * std::cos(theta)) * t_end;
+  const double ratio = sum_u / fluid / exact;
+  std::printf(
+      "  plug on a Coulomb base, mu_w = %.2f: mean u %.4f m/s at %.1f s, exact %.4f m/s "
+      "(ratio %.4f)\n",
+      mu_w, sum_u / fluid, t_end, exact, ratio);
+  // The cap is divided among the wall pairs of the rows near the wall by their lattice sum, which
+  // takes each row's p+ for the base pressure; the second row's is a little lower: measured 1.8%
+  // slow at 15 deep, 1.1% at 30 (2026-12-14). Without that division the base acted as
+  // mu_w = 0.134 and the plug was 9.3% slow.
+  EXPECT_NEAR(ratio, 1.0, 0.03);
+}
+
 // tau_xy on the mirrored sections x = +-0.5, 1, 2 L0 of a symmetric collapse (a = 2, CI
 // resolution). Issue #3: antisymmetric about the axis (mean |tau(x) + tau(-x)| below 10% of the
 // mean |tau|) and small on the axis compared with the flanks.

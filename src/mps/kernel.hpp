@@ -15,6 +15,10 @@ struct KernelRadius {
   double n0 = 0.0;      // reference number density (dimensionless)
   double lambda = 0.0;  // Laplacian coefficient, m^2
   int lattice_neighbors = 0;
+  // Over a flat wall of lattice particles, the Laplacian's wall pairs of one column of particles
+  // add up to 2d/(lambda n0) sum r w = wall_pair_sum (in spacings): a cap on each wall pair's
+  // stress meets a column that many times (Coulomb friction divides its cap by it).
+  double wall_pair_sum = 0.0;
 };
 
 // n0, lambda and the neighbour count from the square (D = 2) or cubic (D = 3) lattice.

@@ -253,14 +253,15 @@ void Solver<D>::predict_velocity() {
   // velocity 2 u_wall - u_i, which puts the no-slip plane on the wall face rather than on the
   // wall particles half a spacing inside it. Under Coulomb friction the wall pair's viscosity is
   // capped so that the wall shear stress stays below mu_w p+ (slip rate: the tangential speed
-  // over the distance to the wall particle).
+  // over the distance to the wall particle); the rows within the Laplacian radius of the wall
+  // all have wall pairs, so each pair's cap is mu_w p+ over their lattice sum (wall_pair_sum).
   const auto pair_viscosity = [&](std::size_t i, std::size_t j, const Vec<D>& rij, double r2) {
     if (is_fluid(kind[j])) return harmonic_mean(eta[i], eta[j]);
     if (slips(j)) {
       Vec<D> du = u[i] - u[j];
       du -= (dot(du, rij) / r2) * rij;
       const double slip_rate = 2.0 * norm(du) / std::sqrt(r2);
-      const double cap = s_.wall_friction_coefficient * p_plus[i];
+      const double cap = s_.wall_friction_coefficient * p_plus[i] / k_laplacian_.wall_pair_sum;
       return 2.0 * (slip_rate > 0.0 ? std::min(eta[i], cap / slip_rate) : eta[i]);
     }
     return 2.0 * eta[i];
