@@ -84,9 +84,7 @@ TEST(ShearRate, RowsNextToANoSlipWallReadTheShearOfTheFace) {
   list.build(ps, box, 3.2 * l0, false);
   const KernelRadius kr = lattice_reference(2, 2.1, l0);
   const Neighborhood<2> nb{list, ps.position()};
-  const auto wall = [&](std::size_t j) {
-    return ps.kind()[j] != static_cast<std::int32_t>(Kind::fluid);
-  };
+  const auto wall = [&](std::size_t j) { return !is_fluid(ps.kind()[j]); };
   for (int row = 0; row < 3; ++row) {
     const std::size_t i = static_cast<std::size_t>((4 + row) * nx + nx / 2);  // mid-span
     const double mirrored =
