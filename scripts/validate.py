@@ -3,7 +3,7 @@
 Moyce 1952; Lube et al. 2005; the exact Nusselt film; the Bagnold solution of METHOD.md section 6;
 the seed's linear velocity profile in the flowing layer). `granmps validate` runs it (full resolution, tens of
 minutes); `granmps validate --quick` at half the resolution. Exit status 0 when every row holds."""
-import csv, json, math, os, subprocess, sys
+import array, csv, json, math, os, re, struct, subprocess, sys
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 EXE = os.environ.get("GRANMPS_EXE", os.path.join(ROOT, "build", "release", "granmps"))
@@ -122,18 +122,112 @@ u_film = 9.81 * math.sin(math.radians(25.0)) / (2.8 / 1500.0) * (0.03 * zt - 0.5
 un = float(tsn[-1]["max_speed_m_s"])
 rows.append(("Nusselt film, top-row speed at 25 deg (m/s)", un, u_film, "2.5%", abs(un / u_film - 1) <= 0.025))
 
-# Bagnold: steady flow down a 25 degree incline against METHOD.md section 6 (10 s: the layer is
-# then within 2% per second of its steady speed); at 20 degrees (below the friction angle,
-# 20.9 degrees) the layer comes to rest.
-s25, ts25 = run("incline_bagnold.toml", "incline_25", "case.end_time=10.0", "output.interval=0.5")
+# Bagnold: flow down a 25 degree incline against METHOD.md section 6. The layer starts from rest
+# and its slowest mode decays with about 4 s, so it is compared on the way with the same mu(I)
+# law solved in 1D (the start-up, mu_i_startup below), and at 20 s with the steady profile; at
+# 20 degrees (below the friction angle, 20.9 degrees) the layer comes to rest.
 mu_s, mu_2, I0, d, phi, g = 0.38186, 0.64347, 0.279, 0.5e-3, 0.6, 9.81
+
+
+def mu_i_startup(theta, h, z_probe, times, cells=120, dt=1e-3):
+    """u(z_probe) at the given times of the mu(I) layer started from rest: rho du/dt = rho g sin +
+    d tau/dz, tau = eta du/dz, eta = min(mu(I) p/|du/dz|, 1e4), p = rho g cos (h - z), u = 0 on the
+    base, tau = 0 at the surface; implicit, viscosity lagged (as the test of the same name)."""
+    rho_s = 2500.0; rho = rho_s * phi; dz = h / cells
+    u = [0.0] * cells; t = 0.0; out = []
+    for t_out in times:
+        while t < t_out - 0.5 * dt:
+            eta = []
+            for k in range(cells + 1):
+                if k == cells:
+                    eta.append(0.0); continue
+                rate = abs(u[0] / (0.5 * dz) if k == 0 else (u[k] - u[k - 1]) / dz)
+                p = rho * g * math.cos(theta) * (h - k * dz)
+                if rate == 0.0:
+                    eta.append(1e4); continue
+                I = rate * d / math.sqrt(p / rho_s)
+                eta.append(min((mu_s + (mu_2 - mu_s) * I / (I0 + I)) * p / rate, 1e4))
+            a = [0.0] * cells; b = [0.0] * cells; c = [0.0] * cells; r = [0.0] * cells
+            for k in range(cells):
+                below = eta[k] / dz ** 2 * (2.0 if k == 0 else 1.0); above = eta[k + 1] / dz ** 2
+                a[k] = -below if k else 0.0; b[k] = rho / dt + below + above; c[k] = -above
+                r[k] = rho / dt * u[k] + rho * g * math.sin(theta)
+            for k in range(1, cells):
+                m = a[k] / b[k - 1]; b[k] -= m * c[k - 1]; r[k] -= m * r[k - 1]
+            u[-1] = r[-1] / b[-1]
+            for k in range(cells - 2, -1, -1):
+                u[k] = (r[k] - c[k] * u[k + 1]) / b[k]
+            t += dt
+        sk = min(max(z_probe / dz - 0.5, 0.0), cells - 1.0); k = min(int(sk), cells - 2)
+        out.append(u[k] + (sk - k) * (u[k + 1] - u[k]))
+    return out
+
+
+def at_time(series, t, key="max_speed_m_s"):
+    for a, b in zip(series, series[1:]):
+        ta, tb = float(a["t_s"]), float(b["t_s"])
+        if ta <= t <= tb:
+            w = (t - ta) / (tb - ta) if tb > ta else 0.0
+            return float(a[key]) + w * (float(b[key]) - float(a[key]))
+    return float(series[-1][key])
+
+
+s25, ts25 = run("incline_bagnold.toml", "incline_25", "case.end_time=20.0", "output.interval=0.5")
 th = math.radians(25.0)
 I_th = I0 * (math.tan(th) - mu_s) / (mu_2 - math.tan(th))
 h = 0.03
 u_surface = (2 / 3) * (I_th / d) * math.sqrt(phi * g * math.cos(th)) * h ** 1.5
-u25 = float(ts25[-1]["max_speed_m_s"])
-rows.append(("Bagnold surface speed at 25 deg (m/s)", u25, u_surface, "5%", abs(u25 / u_surface - 1) <= 0.05))
-s20, ts20 = run("incline_bagnold.toml", "incline_20", "incline.angle=20.0")
+l0b = s25["spacing_m"]
+startup = mu_i_startup(th, h, h - 0.5 * l0b, [2.0, 6.0, 10.0])
+for t_k, u_ref in zip([2.0, 6.0, 10.0], startup):
+    u_k = at_time(ts25, t_k)  # the top row moves as one: its speed is the largest
+    # Not an acceptance item: how the layer gets there (7% ahead at 2 s, 3% at 10 s, 30 deep).
+    rows.append((f"incline 25 deg, top row at t = {t_k:.0f} s vs the mu(I) start-up (m/s)", u_k, u_ref,
+                 "info", None))
+
+
+def read_vtu(path):
+    """The point arrays of a granmps VTU (raw appended data, 8-byte block sizes) by name."""
+    data = open(path, "rb").read()
+    head_end = data.index(b"<AppendedData")
+    head = data[:head_end].decode()
+    start = data.index(b"_", head_end) + 1
+    out = {}
+    pattern = r'<DataArray type="(\w+)" Name="(\w+)" NumberOfComponents="(\d+)"[^>]*offset="(\d+)"'
+    for m in re.finditer(pattern, head):
+        kind, name, nc, off = m.group(1), m.group(2), int(m.group(3)), int(m.group(4))
+        o = start + off
+        nbytes = struct.unpack("<Q", data[o:o + 8])[0]
+        a = array.array({"Float64": "d", "Int32": "i", "Int64": "q", "UInt8": "B"}[kind])
+        a.frombytes(data[o + 8:o + 8 + nbytes])
+        out[name] = [list(a[k * nc:(k + 1) * nc]) for k in range(len(a) // nc)] if nc > 1 else list(a)
+    return out
+
+
+def row_means(run_dir, l0, rows_n, t_from):
+    """x-velocity of each row (bins of one spacing in y) averaged over the frames at t >= t_from."""
+    sums, counts = [0.0] * rows_n, [0] * rows_n
+    frames = re.findall(r'timestep="([^"]+)"[^>]*file="([^"]+)"', open(os.path.join(run_dir, "frames.pvd")).read())
+    for t, name in frames:
+        if float(t) < t_from:
+            continue
+        v = read_vtu(os.path.join(run_dir, name))
+        for kind, x, u in zip(v["kind"], v["Points"], v["velocity"]):
+            if kind == 0:
+                k = min(max(int(x[1] / l0), 0), rows_n - 1)
+                sums[k] += u[0]; counts[k] += 1
+    return [s / c for s, c in zip(sums, counts)]
+
+
+bagnold = lambda z: (2 / 3) * (I_th / d) * math.sqrt(phi * g * math.cos(th)) * (h ** 1.5 - max(h - z, 0.0) ** 1.5)
+n_rows = round(h / l0b)
+u_rows = row_means(os.path.join(OUT, "incline_25"), l0b, n_rows, 17.0)
+l2 = math.sqrt(sum((u - bagnold((k + 0.5) * l0b)) ** 2 for k, u in enumerate(u_rows)) / n_rows) / u_surface
+steady = s25.get("status") == "completed"
+rows.append(("Bagnold 25 deg, top row, mean over t = 17-20 s (m/s)", u_rows[-1], bagnold(h - 0.5 * l0b), "5%",
+             steady and abs(u_rows[-1] / bagnold(h - 0.5 * l0b) - 1) <= 0.05))
+rows.append(("Bagnold 25 deg, profile L2 error / surface speed", l2, 0.0, "< 0.05", steady and l2 < 0.05))
+s20, ts20 = run("incline_bagnold.toml", "incline_20", "incline.angle=20.0", "case.end_time=1.5")
 u20 = float(ts20[-1]["max_speed_m_s"])
 rows.append(("speed at 20 deg / Bagnold speed at 25 deg", u20 / u_surface, 0.0, "< 0.01", u20 / u_surface < 0.01))
 

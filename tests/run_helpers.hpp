@@ -12,6 +12,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <map>
 #include <nlohmann/json.hpp>
 #include <sstream>
@@ -113,15 +114,18 @@ struct RunOutput {
   std::string series_text;
   Table series;
   VtuFrame last_frame;
+  std::vector<VtuFrame> late_frames;            // the frames at or after frames_from (run_and_load)
   std::map<std::string, std::string> profiles;  // profiles/*.csv by file name
   double wall_s = 0.0;
 };
 
 // The one way these tests run a case: into a fresh temporary run directory, then load
-// summary.json, timeseries.csv and the last frame of frames.pvd. The directory is removed
-// afterwards unless GRANMPS_KEEP_RUNS is set (to look at a failing run in ParaView).
-// threads > 0 sets the OpenMP thread count for this run only; 0 keeps OMP_NUM_THREADS.
-inline RunOutput run_and_load(const CaseParams& params, const std::string& tag, int threads = 0) {
+// summary.json, timeseries.csv, the last frame of frames.pvd and the frames at or after
+// frames_from (s). The directory is removed afterwards unless GRANMPS_KEEP_RUNS is set (to look
+// at a failing run in ParaView). threads > 0 sets the OpenMP thread count for this run only; 0
+// keeps OMP_NUM_THREADS.
+inline RunOutput run_and_load(const CaseParams& params, const std::string& tag, int threads = 0,
+                              double frames_from = std::numeric_limits<double>::infinity()) {
   const fs::path dir =
       fs::temp_directory_path() / fmt::format("granmps_validation_{}_{}", tag, ::getpid());
   RunOptions opt;
@@ -145,6 +149,8 @@ inline RunOutput run_and_load(const CaseParams& params, const std::string& tag, 
   const auto frames = read_pvd(dir / "frames.pvd");
   if (frames.empty()) throw std::runtime_error((dir / "frames.pvd").string() + ": no frames");
   out.last_frame = read_vtu(dir / frames.back().second);
+  for (const auto& [t, file] : frames)
+    if (t >= frames_from) out.late_frames.push_back(read_vtu(dir / file));
   if (fs::exists(dir / "profiles"))
     for (const auto& e : fs::directory_iterator(dir / "profiles"))
       out.profiles[e.path().filename().string()] = slurp(e.path());

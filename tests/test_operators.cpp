@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <cstdio>
 #include <random>
 #include <vector>
 
@@ -29,11 +30,14 @@ constexpr double kRoundOff = 1e-10;
 constexpr double kL0 = 0.01;  // m, lattice spacing
 
 // A square (D = 2) or cubic (D = 3) lattice of n^D particles with spacing l0, optionally jittered
-// by uniform displacements in [-jitter, jitter] l0 per axis, sorted and listed at list_radius.
+// by uniform displacements in [-jitter, jitter] l0 per axis, or with the rows of constant y slid
+// along x by frac(row_slide k) l0 (row k), sorted and listed at list_radius.
 template <int D>
 class Lattice {
  public:
-  Lattice(int n, double l0, double jitter, unsigned seed, double list_radius) : n_(n) {
+  Lattice(int n, double l0, double jitter, unsigned seed, double list_radius,
+          double row_slide = 0.0)
+      : n_(n) {
     std::mt19937 rng(seed);
     std::uniform_real_distribution<double> unit(-1.0, 1.0);
     int total = 1;
@@ -42,6 +46,8 @@ class Lattice {
       const std::array<int, D> idx = split(id);
       Vec<D> x;
       for (int k = 0; k < D; ++k) x[k] = (idx[k] + jitter * unit(rng)) * l0;
+      const double slide = row_slide * idx[1];
+      x[0] += (slide - std::floor(slide)) * l0;
       ps.add(x, Kind::fluid);
     }
     Box<D> box;
@@ -175,6 +181,10 @@ TEST_F(Operators2D, PressureGradientExactForLinearField) {
       const Vec<2> g_min =
           pressure_gradient(nb, i, kr, p, pmin_local, GradientForm::minimum, all_neighbors);
       EXPECT_LT(norm(g_min - kGrad2), kRoundOff * scale) << "minimum, local pmin, re " << re;
+      // corrected_minimum: C d I = I on the lattice, and the same vanishing repulsion.
+      const Vec<2> g_cmin = pressure_gradient(nb, i, kr, p, pmin_local,
+                                              GradientForm::corrected_minimum, all_neighbors);
+      EXPECT_LT(norm(g_cmin - kGrad2), kRoundOff * scale) << "corrected_minimum, re " << re;
       // CMPS with a constant pmin c: (d/n0) sum ((p_i + p_j) - 2c) r w / r^2 = plain gradient
       // + (2 p_i - 2c) sum r w / r^2 = plain gradient on the lattice.
       for (const auto* pm : {&zero, &shifted}) {
@@ -213,8 +223,10 @@ TEST_F(Operators2D, DivergenceOfLinearFieldIsTrace) {
     for (std::size_t i = 0; i < u.size(); ++i) {
       if (!lat.interior(i, margin_for(re))) continue;
       ++checked;
-      EXPECT_NEAR(divergence(nb, i, kr, u, all_neighbors), trace, kRoundOff * frobenius(kA2))
-          << "re " << re;
+      for (bool corrected : {false, true})
+        EXPECT_NEAR(divergence(nb, i, kr, u, corrected, all_neighbors), trace,
+                    kRoundOff * frobenius(kA2))
+            << "re " << re << (corrected ? ", corrected" : ", plain");
     }
     EXPECT_GT(checked, 100u);
   }
@@ -275,7 +287,8 @@ TEST_F(Operators2D, KeepPredicateFiltersNeighbours) {
     const Vec<2> g = pressure_gradient(nb, i, kr, p, p, GradientForm::minimum, none);
     EXPECT_EQ(g[0], 0.0);
     EXPECT_EQ(g[1], 0.0);
-    EXPECT_EQ(divergence(nb, i, kr, u, none), 0.0);
+    EXPECT_EQ(divergence(nb, i, kr, u, false, none), 0.0);
+    EXPECT_EQ(divergence(nb, i, kr, u, true, none), 0.0);
     EXPECT_EQ(laplacian(nb, i, kr, q, none), 0.0);
   }
 }
@@ -349,6 +362,54 @@ TEST(Operators, CorrectedGradientExactOnJitteredParticles2D) {
   }
 }
 
+TEST(Operators, ShearedRowsCorrectedDivergenceAndPressureGradient) {
+  // Rows slid along x to independent offsets, frac(0.37 k) l0: what a simple shear does to the
+  // lattice of a granular layer on an incline (docs/method.md). The shear u_x = s y has no
+  // divergence, and a hydrostatic p = p0 - G y has the gradient (0, -G).
+  Lattice<2> lat(30, kL0, 0.0, 1u, kListRadius, 0.37);
+  const auto nb = lat.neighborhood();
+  const auto& x = lat.ps.position();
+  const double s = 50.0, G = 1.47e4;  // 1/s; Pa/m (rho g of a glass-bead packing)
+  std::vector<Vec<2>> u(x.size());
+  std::vector<double> p(x.size()), pmin(x.size());
+  for (std::size_t i = 0; i < x.size(); ++i) {
+    u[i] = Vec<2>{{s * x[i][1], 0.0}};
+    p[i] = 5000.0 - G * x[i][1];  // positive: p <= 0 is the free surface
+  }
+  const KernelRadius kr = lattice_reference(2, 2.1, kL0);
+  for (std::size_t i = 0; i < x.size(); ++i)
+    pmin[i] = neighborhood_minimum(nb, i, kr.re, p, all_neighbors);
+  double plain_div = 0.0, moment_plain = 0.0, moment_cmin = 0.0;
+  std::size_t checked = 0;
+  for (std::size_t i = 0; i < x.size(); ++i) {
+    if (!lat.interior(i, margin_for(2.1))) continue;
+    ++checked;
+    plain_div = std::max(plain_div, std::abs(divergence(nb, i, kr, u, false, all_neighbors)));
+    EXPECT_NEAR(divergence(nb, i, kr, u, true, all_neighbors), 0.0, kRoundOff * s);
+    moment_plain +=
+        -pressure_gradient(nb, i, kr, p, pmin, GradientForm::minimum, all_neighbors)[1] / G;
+    moment_cmin +=
+        -pressure_gradient(nb, i, kr, p, pmin, GradientForm::corrected_minimum, all_neighbors)[1] /
+        G;
+  }
+  ASSERT_GT(checked, 100u);
+  moment_plain /= static_cast<double>(checked);
+  moment_cmin /= static_cast<double>(checked);
+  std::printf(
+      "sheared rows: plain divergence up to %.4f s; vertical moment of the pressure "
+      "gradient %.6f (minimum), %.6f (corrected_minimum)\n",
+      plain_div / s, moment_plain, moment_cmin);
+  // The corrected divergence is exact (above, to round-off), the plain one is not (measured up
+  // to 0.018 s). As the PPE's source on the 25 deg incline, the plain one made the pressure
+  // pulsate by 24-31% of the overburden (standard deviation), the corrected one by 6-9%.
+  EXPECT_GT(plain_div, 0.01 * s);
+  // The plain minimum form carries the weight with 1/0.954 of the pressure on these rows
+  // (measured 0.9536); corrected_minimum's consistent part is exact and its repulsion
+  // (p_i - p^_i) sum r w / r^2 averages out over the offsets (measured 1.000000).
+  EXPECT_LT(moment_plain, 0.97);
+  EXPECT_NEAR(moment_cmin, 1.0, 1e-3);
+}
+
 class Operators3D : public ::testing::Test {
  protected:
   // 14^3 lattice: the interior at re = 3.1 l0 (margin 5) is 4^3 = 64 particles.
@@ -383,8 +444,9 @@ TEST_F(Operators3D, LatticeOperatorsExact) {
       const Mat<3> plain = velocity_gradient(nb, i, kr, u, false, all_neighbors);
       EXPECT_LT(frobenius_diff(corr, kA3), kRoundOff * frobenius(kA3)) << "corrected, re " << re;
       EXPECT_LT(frobenius_diff(plain, kA3), kRoundOff * frobenius(kA3)) << "plain, re " << re;
-      EXPECT_NEAR(divergence(nb, i, kr, u, all_neighbors), kA3(0, 0) + kA3(1, 1) + kA3(2, 2),
-                  kRoundOff * frobenius(kA3));
+      for (bool corrected : {false, true})
+        EXPECT_NEAR(divergence(nb, i, kr, u, corrected, all_neighbors),
+                    kA3(0, 0) + kA3(1, 1) + kA3(2, 2), kRoundOff * frobenius(kA3));
       const Vec<3> g = pressure_gradient(nb, i, kr, p, p, GradientForm::minimum, all_neighbors);
       EXPECT_LT(norm(g - kGrad3), kRoundOff * norm(kGrad3));
       EXPECT_NEAR(laplacian(nb, i, kr, q, all_neighbors), 6.0, kRoundOff * 6.0) << "re " << re;

@@ -3,9 +3,11 @@
 // angle that must come to rest. `scripts/validate.sh` runs the same checks at full resolution.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <map>
+#include <vector>
 
 #include "run_helpers.hpp"
 
@@ -140,6 +142,117 @@ TEST(GranularValidation, LayerBelowFrictionAngleComesToRest) {
       "= %.4f m/s\n",
       speed, u_surface_25, 0.01 * u_surface_25);
   EXPECT_LT(speed, 0.01 * u_surface_25);
+}
+
+// The start-up from rest of the mu(I) layer on the incline, solved as the continuum model itself:
+// rho du/dt = rho g sin(theta) + d tau/dz, tau = eta du/dz, eta = min(mu(I) p / |du/dz|, eta_max),
+// I = |du/dz| d sqrt(rho_s / p), p = rho g cos(theta) (h - z), u = 0 on the base, tau = 0 at the
+// surface. Implicit finite differences on 120 cells with the viscosity lagged one step of 1 ms
+// (30 cells agree to 0.1% at 6 s). Returns u(z_probe) at each of the (ascending) times.
+std::vector<double> mu_i_layer_startup(double theta, double h, double z_probe,
+                                       const std::vector<double>& times) {
+  const double rho_s = 2500.0, phi = 0.6, rho = rho_s * phi, g = 9.81, d = 0.5e-3;
+  const double mu_s = 0.38186, mu_2 = 0.64347, I0 = 0.279, eta_max = 1.0e4;
+  const int cells = 120;
+  const double dz = h / cells, dt = 1.0e-3;
+  std::vector<double> u(cells, 0.0), eta(cells + 1), a(cells), b(cells), c(cells), r(cells);
+  std::vector<double> out;
+  double t = 0.0;
+  for (double t_out : times) {
+    while (t < t_out - 0.5 * dt) {
+      // Face k sits at z = k dz; face 0 is the base (u = 0 there, half a cell from u[0]).
+      for (int k = 0; k <= cells; ++k) {
+        if (k == cells) {
+          eta[k] = 0.0;
+          continue;
+        }
+        const double rate = std::abs(k == 0 ? u[0] / (0.5 * dz) : (u[k] - u[k - 1]) / dz);
+        const double p = rho * g * std::cos(theta) * (h - k * dz);
+        if (rate == 0.0) {
+          eta[k] = eta_max;
+          continue;
+        }
+        const double I = rate * d / std::sqrt(p / rho_s);
+        eta[k] = std::min((mu_s + (mu_2 - mu_s) * I / (I0 + I)) * p / rate, eta_max);
+      }
+      for (int k = 0; k < cells; ++k) {
+        const double below = eta[k] / (dz * dz) * (k == 0 ? 2.0 : 1.0);
+        const double above = eta[k + 1] / (dz * dz);
+        a[k] = k > 0 ? -below : 0.0;
+        b[k] = rho / dt + below + above;
+        c[k] = -above;
+        r[k] = rho / dt * u[k] + rho * g * std::sin(theta);
+      }
+      for (int k = 1; k < cells; ++k) {  // Thomas algorithm
+        const double m = a[k] / b[k - 1];
+        b[k] -= m * c[k - 1];
+        r[k] -= m * r[k - 1];
+      }
+      u[cells - 1] = r[cells - 1] / b[cells - 1];
+      for (int k = cells - 2; k >= 0; --k) u[k] = (r[k] - c[k] * u[k + 1]) / b[k];
+      t += dt;
+    }
+    const double s = std::clamp(z_probe / dz - 0.5, 0.0, cells - 1.0);
+    const int k = std::min(static_cast<int>(s), cells - 2);
+    out.push_back(u[k] + (s - k) * (u[k + 1] - u[k]));
+  }
+  return out;
+}
+
+TEST(GranularValidation, LayerOnInclineReachesTheBagnoldProfile) {
+  // Issue #3: on the 25 deg incline, glass beads, the steady profile within 5% of the surface
+  // speed (L2) of METHOD.md section 6 and the surface speed within 5%. CI runs the shipped
+  // case 15 particles deep (the issue's 30 are in `granmps validate`), 20 s, and averages
+  // each row's velocity over the frames of the last 3 s.
+  const double theta = 25.0 * M_PI / 180.0, h = 0.03, l0 = 2e-3, t_end = 20.0, t_avg = 17.0;
+  const double mu_s = 0.38186, mu_2 = 0.64347, I0 = 0.279, d = 0.5e-3, phi = 0.6, g = 9.81;
+  const double I_theta = I0 * (std::tan(theta) - mu_s) / (mu_2 - std::tan(theta));
+  const auto bagnold = [&](double z) {
+    return 2.0 / 3.0 * I_theta / d * std::sqrt(phi * g * std::cos(theta)) *
+           (std::pow(h, 1.5) - std::pow(std::max(h - z, 0.0), 1.5));
+  };
+  // The start-up from rest is 0.2% short of the steady speed at 20 s (the slowest mode decays
+  // with about 4 s), so the last 3 s are steady within what the bar can see.
+  const double startup = mu_i_layer_startup(theta, h, h, {t_end}).front();
+  ASSERT_NEAR(startup / bagnold(h), 1.0, 0.005);
+
+  const CaseParams p = parse_case(
+      (kSourceDir / "cases" / "incline_bagnold.toml").string(),
+      {"numerics.spacing=2e-3", fmt::format("case.end_time={}", t_end), "output.interval=0.25"});
+  const RunOutput r = run_and_load(p, "bagnold25", 1, t_avg);
+  ASSERT_EQ(r.summary.at("status"), "completed") << r.failure;
+  ASSERT_GE(r.late_frames.size(), 10u);
+  const int rows = static_cast<int>(std::lround(h / l0));
+  std::vector<double> sum(rows, 0.0);
+  std::vector<int> count(rows, 0);
+  for (const auto& f : r.late_frames)
+    for (std::size_t i = 0; i < f.points.size(); ++i) {
+      if (f.scalars.at("kind")[i] != 0.0) continue;
+      const int k = std::clamp(static_cast<int>(f.points[i][1] / l0), 0, rows - 1);
+      sum[k] += f.vectors.at("velocity")[i][0];
+      ++count[k];
+    }
+  const double u_surface = bagnold(h);
+  double e2 = 0.0;
+  std::printf("  Bagnold at 25 deg, 15 rows, mean of %zu frames over t = %.0f-%.0f s\n",
+              r.late_frames.size(), t_avg, t_end);
+  std::printf("  %6s %9s %9s\n", "z/h", "u (m/s)", "Bagnold");
+  for (int k = 0; k < rows; ++k) {
+    ASSERT_GT(count[k], 0) << "row " << k << " is empty";
+    const double z = (k + 0.5) * l0, u = sum[k] / count[k];
+    e2 += (u - bagnold(z)) * (u - bagnold(z));
+    std::printf("  %6.3f %9.3f %9.3f\n", z / h, u, bagnold(z));
+  }
+  const double l2 = std::sqrt(e2 / rows) / u_surface;
+  const double top = sum[rows - 1] / count[rows - 1], top_exact = bagnold(h - 0.5 * l0);
+  std::printf("  top row %.3f m/s against %.3f (%+.1f%%); L2 error %.1f%% of %.3f m/s\n", top,
+              top_exact, 100.0 * (top / top_exact - 1.0), 100.0 * l2, u_surface);
+  // The issue's bars. Measured 2026-12-15: top row +3.8%, L2 3.4% at 15 deep; +2.9% and 2.4% at
+  // 30 deep. With the plain divergence and minimum-pressure gradient the layer dilates at 7-8 s
+  // near 80% of the speed; without particle shifting it breaks up at 12 s (docs/method.md,
+  // Known limits).
+  EXPECT_NEAR(top / top_exact, 1.0, 0.05);
+  EXPECT_LT(l2, 0.05);
 }
 
 // The incline with a Newtonian fluid: the steady Nusselt film u(z) = (rho g sin(theta)/eta)

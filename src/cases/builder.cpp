@@ -213,9 +213,12 @@ BuiltCase<D> build_case_unchecked(const CaseParams& p, ParticleSet<D>& ps) {
                            ? ViscosityScheme::explicit_
                            : ViscosityScheme::implicit;
   s.corrected_velocity_gradient = p.boolean("numerics.corrected_velocity_gradient");
-  s.gradient_form = p.string("numerics.gradient") == "cmps"        ? GradientForm::cmps
-                    : p.string("numerics.gradient") == "corrected" ? GradientForm::corrected
-                                                                   : GradientForm::minimum;
+  const std::string gradient = p.string("numerics.gradient");
+  s.gradient_form = gradient == "cmps"                ? GradientForm::cmps
+                    : gradient == "corrected"         ? GradientForm::corrected
+                    : gradient == "corrected_minimum" ? GradientForm::corrected_minimum
+                                                      : GradientForm::minimum;
+  s.corrected_divergence = p.string("numerics.divergence") == "corrected";
   s.source = p.string("numerics.ppe_source") == "pnd" ? PpeSource::pnd : PpeSource::mixed;
   s.gamma_s = p.number("numerics.gamma_s");
   s.compressibility = p.number("numerics.compressibility");

@@ -163,10 +163,15 @@ std::vector<KeySpec> make_keys() {
                      "auto: explicit where that limit never binds (water), implicit otherwise"));
   k.push_back(flag("numerics.corrected_velocity_gradient", true,
                    "velocity gradient with the corrective matrix (exact for linear fields)"));
-  k.push_back(choice("numerics.gradient", "corrected", {"minimum", "cmps", "corrected"},
+  k.push_back(choice("numerics.gradient", "corrected",
+                     {"minimum", "cmps", "corrected", "corrected_minimum"},
                      "pressure gradient: minimum-pressure form, conservative CMPS form "
-                     "(Khayyer & Gotoh 2008), or corrected (exact for linear fields, stabilised "
-                     "by the most negative residual)"));
+                     "(Khayyer & Gotoh 2008), corrected (exact for linear fields, stabilised "
+                     "by the most negative residual), or corrected_minimum (exact for linear "
+                     "fields, stabilised by the minimum form's repulsion p_i - min p_j)"));
+  k.push_back(choice("numerics.divergence", "corrected", {"corrected", "plain"},
+                     "divergence of the PPE source: corrected (trace of the corrected velocity "
+                     "gradient, zero for a shear on any particle arrangement) or plain"));
   k.push_back(choice("numerics.ppe_source", "mixed", {"mixed", "pnd"},
                      "PPE source: divergence plus number density (Tanaka & Masunaga 2010), or "
                      "number density only (Koshizuka & Oka 1996)"));

@@ -47,23 +47,35 @@ double number_density_at(const Neighborhood<D>& nb, std::size_t i, double re, in
   return n;
 }
 
-template <int D, typename Keep>
-Mat<D> corrective_matrix(const Neighborhood<D>& nb, std::size_t i, const KernelRadius& kr,
-                         Keep&& keep);
+// Corrective matrix C_i = M^-1 of the moment M = (1/n0) sum w r (x) r / r^2; exact gradients of
+// linear fields. Where the moment matrix is singular (a particle with too few neighbours) it
+// returns d * I, which turns the corrected operator back into the plain one.
+template <int D>
+Mat<D> corrective_matrix(const Mat<D>& M) {
+  Mat<D> C;
+  if (!invert_moment(M, C)) {
+    C = Mat<D>::identity();
+    for (int a = 0; a < D; ++a) C(a, a) = double(D);
+  }
+  return C;
+}
 
-// Pressure gradient, minimum-pressure form: (d/n0) sum (p_j - p^_i) r_ij w / r^2 with p^_i the
-// minimum over i and its neighbours, or the conservative CMPS form (Khayyer & Gotoh 2008) that
-// takes ((p_i + p_j) - (p^_i + p^_j)) with the neighbours' own minima pmin.
-enum class GradientForm { minimum, cmps, corrected };
+// Pressure gradient. minimum: (d/n0) sum (p_j - p^_i) r_ij w / r^2 with p^_i the minimum over i
+// and its neighbours. cmps: the conservative form (Khayyer & Gotoh 2008) that takes
+// ((p_i + p_j) - (p^_i + p^_j)) with the neighbours' own minima pmin. corrected: C_i times the
+// consistent part, stabilised by the most negative residual of the linear fit. corrected_minimum:
+// C_i times the consistent part plus the minimum form's repulsion, (d/n0) (p_i - p^_i) sum r w/r^2.
+enum class GradientForm { minimum, cmps, corrected, corrected_minimum };
 
 template <int D, typename Keep>
 Vec<D> pressure_gradient(const Neighborhood<D>& nb, std::size_t i, const KernelRadius& kr,
                          const std::vector<double>& p, const std::vector<double>& pmin,
                          GradientForm form, Keep&& keep) {
   Vec<D> g = Vec<D>::zero();
-  if (form == GradientForm::corrected) {
+  if (form == GradientForm::corrected || form == GradientForm::corrected_minimum) {
     // Consistent part: C_i (1/n0) sum (p_j - p_i) r w / r^2, exact for linear fields also at the
-    // surface and at walls, where the stencil is one-sided.
+    // surface and at walls, where the stencil is one-sided, and on rows sheared out of the
+    // lattice, where the plain form's moment falls short of one.
     Mat<D> M = Mat<D>::zero();
     Vec<D> asym = Vec<D>::zero();
     nb.for_each(i, kr.re, keep, [&](std::size_t j, const Vec<D>& rij, double r2, double w) {
@@ -71,13 +83,26 @@ Vec<D> pressure_gradient(const Neighborhood<D>& nb, std::size_t i, const KernelR
       asym += (w / r2) * rij;
       add_outer(M, rij, rij, w / (r2 * kr.n0));
     });
-    Mat<D> C;
+    const Mat<D> C = corrective_matrix(M);
     Vec<D> cg = Vec<D>::zero();
-    if (invert_moment(M, C)) {
-      for (int a = 0; a < D; ++a)
-        for (int b = 0; b < D; ++b) cg[a] += C(a, b) * g[b] / kr.n0;
-    } else {
-      cg = (double(D) / kr.n0) * g;
+    for (int a = 0; a < D; ++a)
+      for (int b = 0; b < D; ++b) cg[a] += C(a, b) * g[b] / kr.n0;
+    // The minimum form's repulsion: p_i - p^_i >= 0 pushes i away from the side where its
+    // neighbours crowd; zero in a lattice interior, so the consistent part stays exact there.
+    if (form == GradientForm::corrected_minimum) {
+      // At p_i = 0 (the free surface) the repulsion vanishes, and a consistent gradient holds a
+      // surface particle wherever it sits over the row below: the surface row then drifts
+      // together into clusters and breaks up (measured on the 25 deg incline at 5 s). There the
+      // plain gradient keeps the tangential part, which pushes the particle into the pocket
+      // between the particles below, and the corrected one the normal part (n: away from the
+      // neighbours), which carries the weight with the right pressure.
+      const double a = norm(asym);
+      if (p[i] <= 0.0 && a > 0.0) {
+        const Vec<D> n = (-1.0 / a) * asym;
+        const Vec<D> plain = (double(D) / kr.n0) * g;
+        return dot(cg, n) * n + plain - dot(plain, n) * n;
+      }
+      return cg + (double(D) * (p[i] - pmin[i]) / kr.n0) * asym;
     }
     // Stabilisation: the minimum-pressure idea applied to what the linear fit leaves over. The
     // most negative residual p_j - p_i - G . r_ij pushes i away from the side where its
@@ -107,20 +132,6 @@ double neighborhood_minimum(const Neighborhood<D>& nb, std::size_t i, double re,
   return m;
 }
 
-// Divergence (d/n0) sum (u_j - u_i) . r_ij w / r^2.
-template <int D, typename Keep>
-double divergence(const Neighborhood<D>& nb, std::size_t i, const KernelRadius& kr,
-                  const std::vector<Vec<D>>& u, Keep&& keep) {
-  double s = 0.0;
-  nb.for_each(i, kr.re, keep, [&](std::size_t j, const Vec<D>& rij, double r2, double w) {
-    s += dot(u[j] - u[i], rij) * w / r2;
-  });
-  return double(D) / kr.n0 * s;
-}
-
-// Corrective matrix C_i = [(1/n0) sum w r (x) r / r^2]^-1; exact gradients of linear fields. Where
-// the moment matrix is singular (a particle with too few neighbours) it returns d * I, which
-// turns the corrected operator back into the plain one.
 template <int D, typename Keep>
 Mat<D> corrective_matrix(const Neighborhood<D>& nb, std::size_t i, const KernelRadius& kr,
                          Keep&& keep) {
@@ -128,12 +139,7 @@ Mat<D> corrective_matrix(const Neighborhood<D>& nb, std::size_t i, const KernelR
   nb.for_each(i, kr.re, keep, [&](std::size_t, const Vec<D>& rij, double r2, double w) {
     add_outer(M, rij, rij, w / (r2 * kr.n0));
   });
-  Mat<D> C;
-  if (!invert_moment(M, C)) {
-    C = Mat<D>::identity();
-    for (int a = 0; a < D; ++a) C(a, a) = double(D);
-  }
-  return C;
+  return corrective_matrix(M);
 }
 
 inline constexpr auto no_neighbor = [](std::size_t) { return false; };
@@ -147,23 +153,46 @@ template <int D, typename Keep, typename Mirrored = decltype(no_neighbor)&>
 Mat<D> velocity_gradient(const Neighborhood<D>& nb, std::size_t i, const KernelRadius& kr,
                          const std::vector<Vec<D>>& u, bool corrected, Keep&& keep,
                          Mirrored&& mirrored = no_neighbor) {
-  Mat<D> S = Mat<D>::zero();
+  Mat<D> S = Mat<D>::zero(), M = Mat<D>::zero();
   nb.for_each(i, kr.re, keep, [&](std::size_t j, const Vec<D>& rij, double r2, double w) {
     const double factor = mirrored(j) ? 2.0 : 1.0;  // (2 u_j - u_i) - u_i = 2 (u_j - u_i)
     add_outer(S, u[j] - u[i], rij, factor * w / r2);
+    if (corrected) add_outer(M, rij, rij, w / (r2 * kr.n0));
   });
   if (!corrected) {
     for (int a = 0; a < D; ++a)
       for (int b = 0; b < D; ++b) S(a, b) *= double(D) / kr.n0;
     return S;
   }
-  const Mat<D> C = corrective_matrix(nb, i, kr, keep);
+  const Mat<D> C = corrective_matrix(M);
   // sum du (x) (C r) = S C^T
   Mat<D> G = Mat<D>::zero();
   for (int a = 0; a < D; ++a)
     for (int b = 0; b < D; ++b)
       for (int k = 0; k < D; ++k) G(a, b) += S(a, k) * C(b, k) / kr.n0;
   return G;
+}
+
+// Divergence. Plain: (d/n0) sum (u_j - u_i) . r_ij w / r^2. Corrected: the trace of the
+// corrected velocity gradient, zero for every divergence-free linear field. On rows sheared out
+// of the lattice the plain form reads a simple shear u_x = s y as s times the moment
+// (d/n0) sum x y w / r^2, which swings with the rows' offset: as the PPE's source it made the
+// pressure of the 25 deg granular incline pulsate by 24-31% of its weight, against 6-9% with
+// the corrected form (standard deviations; docs/method.md).
+template <int D, typename Keep>
+double divergence(const Neighborhood<D>& nb, std::size_t i, const KernelRadius& kr,
+                  const std::vector<Vec<D>>& u, bool corrected, Keep&& keep) {
+  if (corrected) {
+    const Mat<D> G = velocity_gradient(nb, i, kr, u, true, keep);
+    double s = 0.0;
+    for (int a = 0; a < D; ++a) s += G(a, a);
+    return s;
+  }
+  double s = 0.0;
+  nb.for_each(i, kr.re, keep, [&](std::size_t j, const Vec<D>& rij, double r2, double w) {
+    s += dot(u[j] - u[i], rij) * w / r2;
+  });
+  return double(D) / kr.n0 * s;
 }
 
 // |gamma| = sqrt(0.5 gamma:gamma) with gamma_ab = G_ab + G_ba (seed Eq. 2; METHOD.md section

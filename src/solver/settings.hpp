@@ -45,6 +45,7 @@ struct SolverSettings {
   ViscosityScheme viscosity_scheme = ViscosityScheme::implicit;
   bool corrected_velocity_gradient = true;
   GradientForm gradient_form = GradientForm::corrected;
+  bool corrected_divergence = true;  // the PPE source's divergence
 
   PpeSource source = PpeSource::mixed;
   double gamma_s = 0.01;          // weight of the number-density term of the mixed source

@@ -150,7 +150,6 @@ void Solver<D>::update_rheology() {
   auto& mu = ps_.scalar("mu");
   auto& phi = ps_.scalar("phi");
   auto& tau_xy = ps_.scalar("tau_xy");
-  const auto& surface = ps_.integer("free_surface");
   const auto pressure_carrier = this->pressure_carrier();
   const std::size_t n = ps_.size();
   // A constant viscosity needs neither |gamma| nor p+ (unless Coulomb walls read p+): they are
@@ -163,12 +162,18 @@ void Solver<D>::update_rheology() {
     return;
   }
   // MPS puts p = 0 at the centres of surface particles, half a spacing below the material's
-  // surface, where the overburden is rho g l0 / 2: p+ counts a surface particle with that, so that
-  // a layer one particle thick keeps the friction its weight gives it. Below the surface rows the
-  // PPE's pressure carries the weight as it is (shifting every particle by rho g l0 / 2 instead
-  // raised p+ by 3% at mid-depth of a layer 30 particles deep; docs/method.md, Known limits).
-  const double surface_overburden = 0.5 * s_.density * norm(s_.gravity) * s_.spacing;
+  // surface, where the overburden is rho |g_y| l0 / 2 (y: the normal of the base). With a pressure
+  // gradient exact for linear fields (corrected, corrected_minimum) the PPE's pressure is the
+  // overburden less that at every depth, and p+ adds it to every particle. The plain forms carry
+  // the weight of the surface row with the pressure of a whole row more (their one-sided moment
+  // at the surface is half the lattice's), so there p+ counts only the surface particles with
+  // it, so that a layer one particle thick keeps the friction its weight gives it.
+  const double surface_overburden = 0.5 * s_.density * std::abs(s_.gravity[1]) * s_.spacing;
+  const bool consistent_gradient = s_.gradient_form == GradientForm::corrected ||
+                                   s_.gradient_form == GradientForm::corrected_minimum;
+  const auto& surface = ps_.integer("free_surface");
   const auto smoothing_pressure = [&](std::size_t j) {
+    if (consistent_gradient) return std::max(p[j], 0.0) + surface_overburden;
     return is_fluid(kind[j]) && surface[j] ? surface_overburden : std::max(p[j], 0.0);
   };
 
@@ -479,7 +484,8 @@ void Solver<D>::solve_pressure() {
       const double compression = (nd[i] - n0) / n0;
       double source;
       if (s_.source == PpeSource::mixed) {
-        const double div = divergence(nb, i, k_gradient_, u_div_, all_neighbors);
+        const double div =
+            divergence(nb, i, k_gradient_, u_div_, s_.corrected_divergence, all_neighbors);
         source = rho / dt * div - s_.gamma_s * rho / (dt * dt) * compression;
       } else {
         source = -s_.pnd_relaxation * rho / (dt * dt) * compression;
@@ -577,7 +583,7 @@ void Solver<D>::correct() {
   const std::size_t n = ps_.size();
   const auto pressure_carrier = this->pressure_carrier();
   pmin_.resize(n);
-  if (s_.gradient_form != GradientForm::corrected) {  // the corrected form has its own minimum
+  if (s_.gradient_form != GradientForm::corrected) {  // corrected: its own residual minimum
 #pragma omp parallel for schedule(static)
     for (std::size_t i = 0; i < n; ++i)
       pmin_[i] = is_dummy(kind[i])
