@@ -247,7 +247,7 @@ TEST(GranularValidation, LayerOnInclineReachesTheBagnoldProfile) {
   const double top = sum[rows - 1] / count[rows - 1], top_exact = bagnold(h - 0.5 * l0);
   std::printf("  top row %.3f m/s against %.3f (%+.1f%%); L2 error %.1f%% of %.3f m/s\n", top,
               top_exact, 100.0 * (top / top_exact - 1.0), 100.0 * l2, u_surface);
-  // The bars. Measured 2026-12-15: top row +3.8%, L2 3.4% at 15 deep; +2.9% and 2.4% at
+  // The bars. Measured 2026-12-15: top row +2.2%, L2 3.6% at 15 deep; +2.1% and 2.4% at
   // 30 deep. With the plain divergence and minimum-pressure gradient the layer dilates at 7-8 s
   // near 80% of the speed; without particle shifting it breaks up at 12 s (docs/method.md,
   // Known limits).

@@ -624,11 +624,19 @@ void Solver<D>::shift() {
 #pragma omp parallel for schedule(static)
   for (std::size_t i = 0; i < n; ++i) {
     if (!is_fluid(kind[i]) || surface[i]) continue;
-    Vec<D> d = Vec<D>::zero();
+    Vec<D> d = Vec<D>::zero(), towards = Vec<D>::zero();
+    bool near_surface = false;
     nb.for_each(i, k_density_.re, all_neighbors,
-                [&](std::size_t, const Vec<D>& rij, double r2, double) {
+                [&](std::size_t j, const Vec<D>& rij, double r2, double w) {
                   d -= (l0 * l0 / (r2 * std::sqrt(r2))) * rij;
+                  towards += w * rij;
+                  near_surface = near_surface || (is_fluid(kind[j]) && surface[j]);
                 });
+    // Next to the free surface the missing neighbours above would push the particle out along
+    // the surface normal every step (Lind et al. 2012): only the tangential part is kept there.
+    // Measured: with the normal part the 20 deg layer 30 deep kept jittering at 0.024-0.047 m/s.
+    const double t2 = norm2(towards);
+    if (near_surface && t2 > 0.0) d -= (dot(d, towards) / t2) * towards;
     d *= scale;
     const double len = norm(d);
     if (len > 0.1 * l0) d *= 0.1 * l0 / len;
