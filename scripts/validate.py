@@ -163,24 +163,17 @@ def mu_i_startup(theta, h, z_probe, times, cells=120, dt=1e-3):
     return out
 
 
-def at_time(series, t, key="max_speed_m_s"):
-    for a, b in zip(series, series[1:]):
-        ta, tb = float(a["t_s"]), float(b["t_s"])
-        if ta <= t <= tb:
-            w = (t - ta) / (tb - ta) if tb > ta else 0.0
-            return float(a[key]) + w * (float(b[key]) - float(a[key]))
-    return float(series[-1][key])
-
-
 s25, ts25 = run("incline_bagnold.toml", "incline_25", "case.end_time=20.0", "output.interval=0.5")
 th = math.radians(25.0)
 I_th = I0 * (math.tan(th) - mu_s) / (mu_2 - math.tan(th))
 h = 0.03
-u_surface = (2 / 3) * (I_th / d) * math.sqrt(phi * g * math.cos(th)) * h ** 1.5
+bagnold = lambda z: (2 / 3) * (I_th / d) * math.sqrt(phi * g * math.cos(th)) * (h ** 1.5 - max(h - z, 0.0) ** 1.5)
+u_surface = bagnold(h)
 l0b = s25["spacing_m"]
 startup = mu_i_startup(th, h, h - 0.5 * l0b, [2.0, 6.0, 10.0])
 for t_k, u_ref in zip([2.0, 6.0, 10.0], startup):
-    u_k = at_time(ts25, t_k)  # the top row moves as one: its speed is the largest
+    # the top row moves as one: its speed is the largest
+    u_k = interp([float(r["t_s"]) for r in ts25], [float(r["max_speed_m_s"]) for r in ts25], t_k)
     # Not an acceptance item: how the layer gets there (7% ahead at 2 s, 3% at 10 s, 30 deep).
     rows.append((f"incline 25 deg, top row at t = {t_k:.0f} s vs the mu(I) start-up (m/s)", u_k, u_ref,
                  "info", None))
@@ -219,7 +212,6 @@ def row_means(run_dir, l0, rows_n, t_from):
     return [s / c for s, c in zip(sums, counts)]
 
 
-bagnold = lambda z: (2 / 3) * (I_th / d) * math.sqrt(phi * g * math.cos(th)) * (h ** 1.5 - max(h - z, 0.0) ** 1.5)
 n_rows = round(h / l0b)
 u_rows = row_means(os.path.join(OUT, "incline_25"), l0b, n_rows, 17.0)
 l2 = math.sqrt(sum((u - bagnold((k + 0.5) * l0b)) ** 2 for k, u in enumerate(u_rows)) / n_rows) / u_surface

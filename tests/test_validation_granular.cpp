@@ -122,6 +122,21 @@ TEST(GranularValidation, ColumnCollapseRunoutFollowsLube) {
   EXPECT_GT(r2, 0.9);
 }
 
+// The glass beads of the shipped incline case (cases/incline_bagnold.toml, METHOD.md section 1).
+struct GlassBeads {
+  static constexpr double mu_s = 0.38186, mu_2 = 0.64347, I0 = 0.279, eta_max = 1.0e4;  // Pa s
+  static constexpr double d = 0.5e-3, rho_s = 2500.0, phi = 0.6, g = 9.81;  // m, kg/m^3, -, m/s^2
+};
+
+// Steady Bagnold velocity at height z in a layer of depth h at incline angle theta (rad),
+// METHOD.md section 6, with phi_0 = rho_b / rho_s.
+double bagnold_velocity(double theta, double h, double z) {
+  using G = GlassBeads;
+  const double I_theta = G::I0 * (std::tan(theta) - G::mu_s) / (G::mu_2 - std::tan(theta));
+  return 2.0 / 3.0 * I_theta / G::d * std::sqrt(G::phi * G::g * std::cos(theta)) *
+         (std::pow(h, 1.5) - std::pow(std::max(h - z, 0.0), 1.5));
+}
+
 TEST(GranularValidation, LayerBelowFrictionAngleComesToRest) {
   // theta = 20 deg < atan(mu_s) = 20.9 deg: the layer must stop. Issue #3: surface speed below
   // 1% of the 25 deg value, here the exact Bagnold surface speed at 25 deg for this layer
@@ -131,11 +146,8 @@ TEST(GranularValidation, LayerBelowFrictionAngleComesToRest) {
       {"numerics.spacing=2e-3", "incline.angle=20.0", "case.end_time=1.0", "output.interval=0.25"});
   const RunOutput r = run_and_load(p, "incline20", 1);
   ASSERT_EQ(r.summary.at("status"), "completed") << r.failure;
-  const double theta = 25.0 * M_PI / 180.0, mu_s = 0.38186, mu_2 = 0.64347, I0 = 0.279;
-  const double d = 0.5e-3, phi = 0.6, h = 0.03, g = 9.81;
-  const double I_theta = I0 * (std::tan(theta) - mu_s) / (mu_2 - std::tan(theta));
-  const double u_surface_25 =
-      2.0 / 3.0 * I_theta / d * std::sqrt(phi * g * std::cos(theta)) * std::pow(h, 1.5);
+  const double h = 0.03;
+  const double u_surface_25 = bagnold_velocity(25.0 * M_PI / 180.0, h, h);
   const double speed = r.series["max_speed_m_s"].back();
   std::printf(
       "  20 deg: max speed at t = 1 s %.4f m/s; 1%% of the 25 deg surface speed %.3f m/s "
@@ -151,8 +163,9 @@ TEST(GranularValidation, LayerBelowFrictionAngleComesToRest) {
 // (30 cells agree to 0.1% at 6 s). Returns u(z_probe) at each of the (ascending) times.
 std::vector<double> mu_i_layer_startup(double theta, double h, double z_probe,
                                        const std::vector<double>& times) {
-  const double rho_s = 2500.0, phi = 0.6, rho = rho_s * phi, g = 9.81, d = 0.5e-3;
-  const double mu_s = 0.38186, mu_2 = 0.64347, I0 = 0.279, eta_max = 1.0e4;
+  using G = GlassBeads;
+  const double rho_s = G::rho_s, rho = G::rho_s * G::phi, g = G::g, d = G::d;
+  const double mu_s = G::mu_s, mu_2 = G::mu_2, I0 = G::I0, eta_max = G::eta_max;
   const int cells = 120;
   const double dz = h / cells, dt = 1.0e-3;
   std::vector<double> u(cells, 0.0), eta(cells + 1), a(cells), b(cells), c(cells), r(cells);
@@ -205,12 +218,7 @@ TEST(GranularValidation, LayerOnInclineReachesTheBagnoldProfile) {
   // case 15 particles deep (the issue's 30 are in `granmps validate`), 20 s, and averages
   // each row's velocity over the frames of the last 3 s.
   const double theta = 25.0 * M_PI / 180.0, h = 0.03, l0 = 2e-3, t_end = 20.0, t_avg = 17.0;
-  const double mu_s = 0.38186, mu_2 = 0.64347, I0 = 0.279, d = 0.5e-3, phi = 0.6, g = 9.81;
-  const double I_theta = I0 * (std::tan(theta) - mu_s) / (mu_2 - std::tan(theta));
-  const auto bagnold = [&](double z) {
-    return 2.0 / 3.0 * I_theta / d * std::sqrt(phi * g * std::cos(theta)) *
-           (std::pow(h, 1.5) - std::pow(std::max(h - z, 0.0), 1.5));
-  };
+  const auto bagnold = [&](double z) { return bagnold_velocity(theta, h, z); };
   // The start-up from rest is 0.2% short of the steady speed at 20 s (the slowest mode decays
   // with about 4 s), so the last 3 s are steady within what the bar can see.
   const double startup = mu_i_layer_startup(theta, h, h, {t_end}).front();
