@@ -4,7 +4,10 @@
 
 #include <Eigen/SparseCholesky>
 #include <algorithm>
+#include <array>
+#include <cmath>
 #include <random>
+#include <stdexcept>
 #include <vector>
 
 #include "core/particles.hpp"
@@ -30,6 +33,7 @@ constexpr double kResidualFactor = 10.0;
 struct Assembled {
   SpdSystem system;
   Eigen::SparseMatrix<double> reference;  // same matrix from triplets, column major
+  std::vector<Vec<2>> position;           // of each row's particle (sorted by the neighbour list)
 };
 
 // n x n lattice (optionally jittered), kernel weights at re = 3.1 l0, scaled like the PPE's
@@ -54,6 +58,7 @@ void assemble(Assembled& out, int n, double jitter, double alpha_rel, unsigned s
   const double alpha = alpha_rel * scale * kr.n0;
   const auto& x = ps.position();
   const int rows = static_cast<int>(ps.size());
+  out.position.assign(x.begin(), x.end());
 
   std::vector<int> sizes(static_cast<std::size_t>(rows));
   for (int i = 0; i < rows; ++i)
@@ -240,6 +245,96 @@ TEST_P(Ppe, IterationCapIsReported) {
   EXPECT_FALSE(st.converged);
   EXPECT_EQ(st.iterations, 3);
   EXPECT_GT(st.residual, 1e-12);
+}
+
+// Groups of the rows of assemble() by square cells of `cell` spacings (from half a spacing
+// below the lattice, which the jitter does not cross): the coarse space of a deflated solve.
+struct Groups {
+  std::vector<int> of_row;
+  int count = 0;
+};
+Groups lattice_groups(const Assembled& a, int n, int cell) {
+  const int per_side = (n + cell - 1) / cell;
+  Groups g;
+  for (const Vec<2>& x : a.position) {
+    const int cx = static_cast<int>(std::floor((x[0] / kL0 + 0.5) / cell));
+    const int cy = static_cast<int>(std::floor((x[1] / kL0 + 0.5) / cell));
+    g.of_row.push_back(cx * per_side + cy);
+  }
+  g.count = per_side * per_side;
+  return g;
+}
+
+// Deflated CG (SpdSystem::set_coarse_groups) on a nearly singular Neumann-like matrix (alpha_rel
+// 1e-4: cond(A) ~ 2e4), whose smooth modes are what a local preconditioner removes slowest. The
+// deflated solves must meet the same tolerances on the true residual (kResidualFactor), and
+// remove the smooth modes: at 6 spacings a cell, 100 groups on the 60 x 60 lattice, the
+// effective condition number drops from ~(60/1)^2 to ~(6/1)^2 times a constant, so half the
+// iterations is a loose bound (measured 2026-12-16: Jacobi 150 -> 26, IC(0) 59 -> 22 to 1e-8). The
+// coarse space applies to the next prepare() only: the solve after it is the plain one again.
+TEST_P(Ppe, DeflationReachesTheToleranceInFewerIterations) {
+  Assembled a;
+  constexpr int n = 60;
+  assemble(a, n, GetParam(), 1e-4, 18u);
+  const Eigen::VectorXd b = random_rhs(a.system.rows(), 9u);
+  const Groups groups = lattice_groups(a, n, 6);
+  for (Preconditioner pc : {Preconditioner::jacobi, Preconditioner::ichol}) {
+    SCOPED_TRACE(name_of(pc));
+    for (double tol : {1e-4, 1e-6, 1e-8}) {
+      SCOPED_TRACE(::testing::Message() << "tolerance " << tol);
+      Eigen::VectorXd plain = Eigen::VectorXd::Zero(b.size());
+      const SolveStats st_plain = a.system.solve(b, plain, tol, 20000, pc);
+      a.system.set_coarse_groups(groups.of_row, groups.count, 2);
+      Eigen::VectorXd x = Eigen::VectorXd::Zero(b.size());
+      const SolveStats st = a.system.solve(b, x, tol, 20000, pc);
+      EXPECT_TRUE(st.converged);
+      EXPECT_LE(st.residual, tol);
+      EXPECT_LE(true_residual(a.reference, b, x), kResidualFactor * tol);
+      EXPECT_LT(2 * st.iterations, st_plain.iterations);
+      if (tol == 1e-8)
+        std::printf("  iterations to 1e-8: %s %d, deflated %d\n", name_of(pc), st_plain.iterations,
+                    st.iterations);
+      Eigen::VectorXd again = Eigen::VectorXd::Zero(b.size());
+      EXPECT_EQ(a.system.solve(b, again, tol, 20000, pc).iterations, st_plain.iterations);
+    }
+  }
+}
+
+// The viscous prediction's interleaved columns, deflated: each column as a deflated solve of its
+// own, to the same tolerance.
+TEST_P(Ppe, DeflatedInterleavedColumnsMeetTheTolerance) {
+  Assembled a;
+  constexpr int n = 40;
+  assemble(a, n, GetParam(), 1e-4, 19u);
+  const auto rows = static_cast<std::size_t>(a.system.rows());
+  constexpr int K = 2;
+  std::vector<double> b(rows * K), x(rows * K, 0.0);
+  std::array<Eigen::VectorXd, K> bc;
+  for (int c = 0; c < K; ++c) {
+    bc[c] = random_rhs(a.system.rows(), 30u + static_cast<unsigned>(c));
+    for (std::size_t i = 0; i < rows; ++i) b[i * K + c] = bc[c][static_cast<Eigen::Index>(i)];
+  }
+  const Groups groups = lattice_groups(a, n, 5);
+  a.system.set_coarse_groups(groups.of_row, groups.count, 2);
+  a.system.prepare(Preconditioner::jacobi);
+  const auto st = a.system.solve_prepared_interleaved<K>(b, x, 1e-8, 5000);
+  for (int c = 0; c < K; ++c) {
+    Eigen::VectorXd xc(static_cast<Eigen::Index>(rows));
+    for (std::size_t i = 0; i < rows; ++i) xc[static_cast<Eigen::Index>(i)] = x[i * K + c];
+    EXPECT_TRUE(st[c].converged);
+    EXPECT_LE(true_residual(a.reference, bc[c], xc), kResidualFactor * 1e-8);
+  }
+}
+
+// Cells narrower than the coupling radius would couple a row to more than the adjacent cells:
+// refused with an error rather than a wrong coarse matrix.
+TEST_P(Ppe, DeflationRefusesCellsNarrowerThanTheCoupling) {
+  Assembled a;
+  constexpr int n = 20;
+  assemble(a, n, GetParam(), 1e-3, 20u);
+  const Groups groups = lattice_groups(a, n, 1);
+  a.system.set_coarse_groups(groups.of_row, groups.count, 2);
+  EXPECT_THROW(a.system.prepare(Preconditioner::jacobi), std::logic_error);
 }
 
 INSTANTIATE_TEST_SUITE_P(LatticeAndJittered, Ppe, ::testing::Values(0.0, 0.2));

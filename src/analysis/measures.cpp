@@ -26,15 +26,20 @@ FlowMeasures measure_flow(const ParticleSet<D>& ps, const CaseInfo& info, double
   std::vector<int> count(static_cast<std::size_t>(nbins), 0);
   std::vector<double> reach(static_cast<std::size_t>(nbins), x_ref);
   double ke2 = 0.0;
-  double axis_top = 0.0;
+  // Heights of the particles in the column one spacing wide at the wall (or axis), and in the
+  // band two spacings wide around it.
+  std::vector<double> column_y, band_y;
   for (std::size_t i = 0; i < ps.size(); ++i) {
     if (!is_fluid(kind[i])) continue;
     const double s2 = norm2(u[i]);
     ke2 += s2;
     m.max_speed = std::max(m.max_speed, std::sqrt(s2));
     const double xi = x[i][0] - x_ref;
-    if (info.symmetric ? std::abs(xi) < l0 : (xi >= 0.0 && xi < l0))
-      axis_top = std::max(axis_top, x[i][1] + 0.5 * l0);
+    const double from_axis = info.symmetric ? std::abs(xi) : xi;
+    if (from_axis >= 0.0 && from_axis < 2.0 * l0) {
+      band_y.push_back(x[i][1]);
+      if (from_axis < l0) column_y.push_back(x[i][1]);
+    }
     if (xi < 0.0) continue;
     const int b = std::min(nbins - 1, static_cast<int>(xi / l0));
     ++count[static_cast<std::size_t>(b)];
@@ -44,7 +49,19 @@ FlowMeasures measure_flow(const ParticleSet<D>& ps, const CaseInfo& info, double
   double mass = density;
   for (int k = 0; k < D; ++k) mass *= l0;
   m.kinetic_energy = 0.5 * mass * ke2;
-  m.height = axis_top;
+  // The height: the top of the column, counting only the material that stands on the floor: up
+  // to the first gap of more than 2 l0 in the band (two particles a row, so that the column's
+  // own disorder leaves no such gap), so that a droplet left on the wall above it does not count
+  // (as single saltating particles do not count for the front, METHOD.md section 5).
+  std::sort(band_y.begin(), band_y.end());
+  double standing = 0.0;  // from the floor, y = 0
+  for (const double y : band_y) {
+    if (y - standing > 2.0 * l0) break;
+    standing = y;
+  }
+  m.height = 0.0;
+  for (const double y : column_y)
+    if (y <= standing) m.height = std::max(m.height, y + 0.5 * l0);
   m.front = x_ref;
   for (int b = 0; b < nbins; ++b) {
     const auto c = static_cast<double>(count[static_cast<std::size_t>(b)]);

@@ -10,7 +10,7 @@ namespace granmps {
 
 struct FlowMeasures {
   double front = 0.0;           // m: x of the leading edge (right-hand front if symmetric)
-  double height = 0.0;          // m: height at the back wall, or on the axis
+  double height = 0.0;          // m: height at the back wall, or on the axis (no droplets)
   double kinetic_energy = 0.0;  // J (per metre of depth in 2D)
   double max_speed = 0.0;       // m/s
 };

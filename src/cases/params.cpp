@@ -197,7 +197,7 @@ std::vector<KeySpec> make_keys() {
           "sum (l0/r)^2 r_hat away from close neighbours; 0 turns it off"));
   k.push_back(num("numerics.restitution", "", 0.2, 0.0, 1.0, "restitution of collisions"));
   k.push_back(
-      num("numerics.ppe_tolerance", "", 1.0e-5, 1e-14, 1e-2,
+      num("numerics.ppe_tolerance", "", 1.0e-6, 1e-14, 1e-2,
           "PPE residual over the norm of its source term (the divergence and compression to "
           "remove)"));
   k.push_back(integer("numerics.ppe_max_iterations", 5000, 1, 1e7, "PPE iteration limit"));
@@ -208,8 +208,13 @@ std::vector<KeySpec> make_keys() {
   k.push_back(choice("numerics.preconditioner", "auto", {"auto", "jacobi", "ichol", "amg"},
                      "preconditioner of the PPE's conjugate gradients: Jacobi, incomplete "
                      "Cholesky IC(0) on each thread's block of rows, hypre's BoomerAMG algebraic "
-                     "multigrid, or auto (Jacobi up to 40,000 unknowns, AMG above: measured by "
-                     "granmps bench)"));
+                     "multigrid, or auto (Jacobi, deflated by numerics.ppe_deflation_cell; "
+                     "without deflation AMG above 40,000 unknowns: measured by granmps bench)"));
+  k.push_back(num("numerics.ppe_deflation_cell", "re_laplacian", 1.6, 0.0, 1000.0,
+                  "deflated CG for the PPE with Jacobi or IC (Saad et al. 2000): the unknowns are "
+                  "grouped by square cells this many Laplacian radii wide, and each solve removes "
+                  "the groups' piecewise-constant error exactly; 0 turns it off, otherwise at "
+                  "least 1"));
   k.push_back(choice("numerics.viscosity_preconditioner", "jacobi", {"jacobi", "ichol", "amg"},
                      "preconditioner of the implicit viscous solves"));
   k.push_back(num("numerics.courant_limit", "", 1.0, 0.0, 10.0,

@@ -5,6 +5,7 @@
 #include <HYPRE_parcsr_ls.h>
 #include <mpi.h>
 #include <omp.h>
+#include <Eigen/SparseCholesky>
 
 #include <algorithm>
 #include <array>
@@ -14,6 +15,194 @@
 #include <stdexcept>
 
 namespace granmps {
+
+// The coarse space of deflated CG: the columns of Z are the indicator vectors of groups of rows.
+struct Deflation {
+  int groups = 0;
+  int slots = 27;          // coupled groups per group at most: 3^D (adjacent cells)
+  bool pending = false;    // groups set for the next prepare()
+  std::vector<int> group;  // of each row
+  // A Z in CSR: row r's entries are (group h, the sum of A_rj over the rows j of group h).
+  std::vector<int> az_outer, az_group;
+  std::vector<double> az_val;
+  // E = Z^T A Z, factorised by Eigen as P E P^-1 = L L^T (L in CSC, its diagonal first in each
+  // column), and solved by the CG's threads themselves, each into its own buffers.
+  Eigen::SparseMatrix<double> E;
+  Eigen::SimplicialLLT<Eigen::SparseMatrix<double>, Eigen::Lower, Eigen::AMDOrdering<int>> llt;
+  const int* l_outer = nullptr;
+  const int* l_row = nullptr;
+  const double* l_val = nullptr;
+  const int* perm = nullptr;
+  // Per thread: its rows' entries of A Z, and its partial sums of E in `slots` (column, value)
+  // pairs per group (column -1: free).
+  struct ThreadPart {
+    std::vector<int> az_group, e_col;
+    std::vector<double> az_val, e_val;
+  };
+  std::vector<ThreadPart> parts;
+  // Per thread: the partial sums of Z^T v, then the coarse solution and a work vector (groups K
+  // entries each).
+  std::vector<double> scratch;
+
+  static constexpr int max_slots = 27;
+
+  // Adds v to entry (row, col) of slot storage with `slots` places per row; false if full.
+  bool add_to_slot(int* cols, double* vals, int col, double v) const {
+    for (int e = 0; e < slots; ++e) {
+      if (cols[e] == col) {
+        vals[e] += v;
+        return true;
+      }
+      if (cols[e] < 0) {
+        cols[e] = col;
+        vals[e] = v;
+        return true;
+      }
+    }
+    return false;
+  }
+
+  // A Z and E = Z^T A Z = Z^T (A Z) in one parallel pass over the rows, then E's factor.
+  void build(const SparseMatrix& A) {
+    const int n = static_cast<int>(A.rows());
+    const int* outer = A.outerIndexPtr();
+    const int* col = A.innerIndexPtr();
+    const double* val = A.valuePtr();
+    const auto slot_len = static_cast<std::size_t>(groups) * static_cast<std::size_t>(slots);
+    parts.resize(static_cast<std::size_t>(omp_get_max_threads()));
+    az_outer.resize(static_cast<std::size_t>(n) + 1);
+    az_outer[0] = 0;
+    std::vector<int> first_row(parts.size(), n);
+    bool overflow = false;
+#pragma omp parallel reduction(|| : overflow)
+    {
+      const int t = omp_get_thread_num(), nt = omp_get_num_threads();
+      const int lo = static_cast<int>(static_cast<long>(n) * t / nt);
+      const int hi = static_cast<int>(static_cast<long>(n) * (t + 1) / nt);
+      first_row[static_cast<std::size_t>(t)] = lo;
+      ThreadPart& tp = parts[static_cast<std::size_t>(t)];
+      tp.az_group.clear();
+      tp.az_val.clear();
+      tp.e_col.assign(slot_len, -1);
+      tp.e_val.assign(slot_len, 0.0);
+      std::array<int, max_slots> g;
+      std::array<double, max_slots> v;
+      for (int r = lo; r < hi && !overflow; ++r) {
+        // Row r's (group, sum) pairs, gathered in small arrays. Columns come in particle order,
+        // sorted by cell, so a column's group is most often the previous column's.
+        int c = 0, e = 0;
+        for (int k = outer[r]; k < outer[r + 1]; ++k) {
+          const int h = group[static_cast<std::size_t>(col[k])];
+          if (c == 0 || g[e] != h) {
+            e = 0;
+            while (e < c && g[e] != h) ++e;
+            if (e == c) {
+              if (c == slots) {
+                overflow = true;
+                break;
+              }
+              g[c] = h;
+              v[c++] = 0.0;
+            }
+          }
+          v[e] += val[k];
+        }
+        az_outer[static_cast<std::size_t>(r) + 1] = c;
+        const auto row_slots = static_cast<std::size_t>(group[static_cast<std::size_t>(r)]) *
+                               static_cast<std::size_t>(slots);
+        for (int f = 0; f < c && !overflow; ++f) {
+          tp.az_group.push_back(g[f]);
+          tp.az_val.push_back(v[f]);
+          overflow =
+              !add_to_slot(tp.e_col.data() + row_slots, tp.e_val.data() + row_slots, g[f], v[f]);
+        }
+      }
+    }
+    if (overflow)
+      throw std::logic_error(
+          "deflation: a row or group couples to more groups than adjacent cells allow (cells "
+          "narrower than the coupling radius)");
+    for (int r = 0; r < n; ++r) az_outer[static_cast<std::size_t>(r) + 1] += az_outer[r];
+    az_group.resize(static_cast<std::size_t>(az_outer[static_cast<std::size_t>(n)]));
+    az_val.resize(az_group.size());
+    for (std::size_t t = 0; t < parts.size(); ++t) {
+      if (first_row[t] >= n) continue;
+      const auto at = static_cast<std::ptrdiff_t>(az_outer[static_cast<std::size_t>(first_row[t])]);
+      std::copy(parts[t].az_group.begin(), parts[t].az_group.end(), az_group.begin() + at);
+      std::copy(parts[t].az_val.begin(), parts[t].az_val.end(), az_val.begin() + at);
+    }
+    // E: the threads' slots added in thread order into thread 0's, then each column sorted.
+    ThreadPart& e0 = parts[0];
+    for (std::size_t t = 1; t < parts.size(); ++t) {
+      if (first_row[t] >= n) continue;  // a thread that did not run, or had no rows
+      for (std::size_t k = 0; k < slot_len; ++k) {
+        const int c = parts[t].e_col[k];
+        if (c < 0) continue;
+        const std::size_t row = k / static_cast<std::size_t>(slots) * slots;
+        if (!add_to_slot(e0.e_col.data() + row, e0.e_val.data() + row, c, parts[t].e_val[k]))
+          throw std::logic_error("deflation: a group couples to more groups than adjacent cells");
+      }
+    }
+    E.resize(groups, groups);
+    E.resizeNonZeros(0);
+    std::size_t entries = 0;
+    for (int c : e0.e_col) entries += c >= 0;
+    E.resizeNonZeros(static_cast<Eigen::Index>(entries));
+    int* e_outer = E.outerIndexPtr();
+    int* e_inner = E.innerIndexPtr();
+    double* e_val = E.valuePtr();
+    int at = 0;
+    for (int h = 0; h < groups; ++h) {
+      e_outer[h] = at;
+      const int first = at;
+      for (int s = 0; s < slots; ++s) {
+        const std::size_t k = static_cast<std::size_t>(h) * slots + static_cast<std::size_t>(s);
+        if (e0.e_col[k] < 0) break;
+        // insertion in column order (E is symmetric: its CSC and CSR are the same)
+        int q = at++;
+        while (q > first && e_inner[q - 1] > e0.e_col[k]) {
+          e_inner[q] = e_inner[q - 1];
+          e_val[q] = e_val[q - 1];
+          --q;
+        }
+        e_inner[q] = e0.e_col[k];
+        e_val[q] = e0.e_val[k];
+      }
+    }
+    e_outer[groups] = at;
+    llt.compute(E);
+    if (llt.info() != Eigen::Success)
+      throw std::runtime_error("deflation: the coarse matrix Z^T A Z is not positive definite");
+    const auto& L = llt.matrixL().nestedExpression();
+    l_outer = L.outerIndexPtr();
+    l_row = L.innerIndexPtr();
+    l_val = L.valuePtr();
+    perm = llt.permutationP().indices().data();
+  }
+
+  // y = E^-1 s for K interleaved columns; t is a work vector of the same size.
+  template <int K>
+  void coarse_solve(const double* s, double* y, double* t) const {
+    const int m = groups;
+    for (int g = 0; g < m; ++g)
+      for (int c = 0; c < K; ++c) t[perm[g] * K + c] = s[g * K + c];
+    for (int j = 0; j < m; ++j) {  // L u = t, column by column
+      const double d = l_val[l_outer[j]];
+      for (int c = 0; c < K; ++c) t[j * K + c] /= d;
+      for (int k = l_outer[j] + 1; k < l_outer[j + 1]; ++k)
+        for (int c = 0; c < K; ++c) t[l_row[k] * K + c] -= l_val[k] * t[j * K + c];
+    }
+    for (int j = m - 1; j >= 0; --j) {  // L^T v = u
+      std::array<double, K> sum{};
+      for (int k = l_outer[j] + 1; k < l_outer[j + 1]; ++k)
+        for (int c = 0; c < K; ++c) sum[c] += l_val[k] * t[l_row[k] * K + c];
+      const double d = l_val[l_outer[j]];
+      for (int c = 0; c < K; ++c) t[j * K + c] = (t[j * K + c] - sum[c]) / d;
+    }
+    for (int g = 0; g < m; ++g)
+      for (int c = 0; c < K; ++c) y[g * K + c] = t[perm[g] * K + c];
+  }
+};
 
 namespace {
 
@@ -128,17 +317,25 @@ void apply_block_factor(const int* col, const int* first, const int* diag, const
 // Preconditioned conjugate gradients on a CSR matrix for K right-hand sides at once, in one
 // parallel region, with granmps' two preconditioners: Jacobi, or IC(0) of each thread's diagonal
 // block of rows (block Jacobi with incomplete Cholesky blocks, factorised at the start of the
-// solve by the thread that applies it). The K systems share the matrix, so the product reads it
-// once for all of them (the viscous prediction solves one per velocity component); each keeps its
+// solve by the thread that applies it), and optionally deflated by a coarse space (dfl, see
+// SpdSystem::set_coarse_groups). The K systems share the matrix, so the product reads it once
+// for all of them (the viscous prediction solves one per velocity component); each keeps its
 // own CG coefficients and stops on its own. b, x, r, p, q (and z for IC) hold the K columns
 // interleaved (entry i of column c at i K + c). The product q = A p is fused with p . q, the
 // updates of x and r with the preconditioner and r . z and r . r (with Jacobi z = D^-1 r is never
 // stored): three barriers per iteration. Partial sums are added in thread order, so the result
 // is the same on every run with the same thread count. Column c stops at |b_c - A x_c| <= tol
 // |b_c| (the recursive residual, as in Eigen's CG).
+//
+// Deflated CG (Saad, Yeung, Erhel & Guyomarc'h 2000, Algorithm 3.1 with a preconditioner): the
+// start is corrected by x += Z E^-1 Z^T r, so that Z^T r = 0, and every direction by
+// p -= Z E^-1 (A Z)^T z, so that Z^T A p = 0 and the residuals stay orthogonal to Z. The coarse
+// vector's partial sums ride on the update loop's barrier; each thread then solves the small
+// coarse system itself, which costs no extra barrier in the iterations.
 template <int K, bool Ichol>
-void pcg(const SparseMatrix& A, const double* inv_diag, const double* b, double* x, double tol,
-         int max_iter, std::vector<double>& work, std::vector<int>& iwork, SolveStats* stats) {
+void pcg(const SparseMatrix& A, const double* inv_diag, Deflation* dfl, const double* b, double* x,
+         double tol, int max_iter, std::vector<double>& work, std::vector<int>& iwork,
+         SolveStats* stats) {
   const int n = static_cast<int>(A.rows());
   const int* outer = A.outerIndexPtr();
   const int* col = A.innerIndexPtr();
@@ -164,6 +361,8 @@ void pcg(const SparseMatrix& A, const double* inv_diag, const double* b, double*
   int* diag = first + n;
   int* last = diag + n;
   int* cursor = last + n;
+  const std::size_t coarse_len = dfl ? static_cast<std::size_t>(dfl->groups) * K : 0;
+  if (dfl) dfl->scratch.resize(3 * coarse_len * static_cast<std::size_t>(max_threads));
 #pragma omp parallel
   {
     const int nt = omp_get_num_threads(), t = omp_get_thread_num();
@@ -175,6 +374,41 @@ void pcg(const SparseMatrix& A, const double* inv_diag, const double* b, double*
       for (int u = 0; u < nt; ++u) s += buf[stride * u + k];
       return s;
     };
+    // This thread's partial sums of a coarse vector Z^T v, and its coarse solution y.
+    double* coarse_part =
+        dfl ? dfl->scratch.data() + 3 * coarse_len * static_cast<std::size_t>(t) : nullptr;
+    double* y = dfl ? coarse_part + coarse_len : nullptr;
+    const int* group = dfl ? dfl->group.data() : nullptr;
+    const auto zero_coarse_part = [&] { std::fill(coarse_part, coarse_part + coarse_len, 0.0); };
+    // Adds row i's share of (A Z)^T v, for v_i = vi.
+    const auto add_az_transpose = [&](int i, const std::array<double, K>& vi) {
+      for (int e = dfl->az_outer[static_cast<std::size_t>(i)];
+           e < dfl->az_outer[static_cast<std::size_t>(i) + 1]; ++e) {
+        const auto h = static_cast<std::size_t>(dfl->az_group[static_cast<std::size_t>(e)]);
+        for (int c = 0; c < K; ++c)
+          coarse_part[h * K + c] += dfl->az_val[static_cast<std::size_t>(e)] * vi[c];
+      }
+    };
+    // After a barrier: y = E^-1 (the threads' partials added in thread order).
+    const auto solve_coarse = [&] {
+      for (std::size_t k = 0; k < coarse_len; ++k) {
+        double s = 0.0;
+        for (int u = 0; u < nt; ++u)
+          s += dfl->scratch[3 * coarse_len * static_cast<std::size_t>(u) + k];
+        y[k] = s;
+      }
+      dfl->coarse_solve<K>(y, y, y + coarse_len);
+    };
+    // v -= Z y on this thread's rows.
+    const auto subtract_coarse = [&](double* v) {
+      for (int i = lo; i < hi; ++i)
+        for (int c = 0; c < K; ++c) v[i * K + c] -= y[static_cast<std::size_t>(group[i]) * K + c];
+    };
+    const auto z_of = [&](int i) {
+      std::array<double, K> zi;
+      for (int c = 0; c < K; ++c) zi[c] = Ichol ? z[i * K + c] : inv_diag[i] * r[i * K + c];
+      return zi;
+    };
     if constexpr (Ichol) {
       for (int i = lo; i < hi; ++i) w[i] = 0.0;
       factor_block(outer, col, val, lo, hi, first, diag, last, cursor, L, w);
@@ -185,7 +419,35 @@ void pcg(const SparseMatrix& A, const double* inv_diag, const double* b, double*
       const auto ax = row_dot<K>(val, col, outer[i], outer[i + 1], x);
       for (int c = 0; c < K; ++c) r[i * K + c] = b[i * K + c] - ax[c];
     }
+    if (dfl) {  // x += Z E^-1 Z^T r, r -= A Z E^-1 Z^T r
+      zero_coarse_part();
+      for (int i = lo; i < hi; ++i)
+        for (int c = 0; c < K; ++c)
+          coarse_part[static_cast<std::size_t>(group[i]) * K + c] += r[i * K + c];
+#pragma omp barrier
+      solve_coarse();
+      for (int i = lo; i < hi; ++i) {
+        std::array<double, K> azy{};
+        for (int e = dfl->az_outer[static_cast<std::size_t>(i)];
+             e < dfl->az_outer[static_cast<std::size_t>(i) + 1]; ++e)
+          for (int c = 0; c < K; ++c)
+            azy[c] +=
+                dfl->az_val[static_cast<std::size_t>(e)] *
+                y[static_cast<std::size_t>(dfl->az_group[static_cast<std::size_t>(e)]) * K + c];
+        for (int c = 0; c < K; ++c) {
+          x[i * K + c] += y[static_cast<std::size_t>(group[i]) * K + c];
+          r[i * K + c] -= azy[c];
+        }
+      }
+#pragma omp barrier  // every thread has read the partials before they are written again
+    }
     if constexpr (Ichol) apply_block_factor<K>(col, first, diag, last, L, lo, hi, r, z, srz);
+    if (dfl) {  // p = z - Z E^-1 (A Z)^T z
+      zero_coarse_part();
+      for (int i = lo; i < hi; ++i) add_az_transpose(i, z_of(i));
+#pragma omp barrier
+      solve_coarse();
+    }
     for (int i = lo; i < hi; ++i)
       for (int c = 0; c < K; ++c) {
         const double ri = r[i * K + c];
@@ -194,6 +456,7 @@ void pcg(const SparseMatrix& A, const double* inv_diag, const double* b, double*
         if constexpr (!Ichol) srz[c] += ri * p[i * K + c];
         srr[c] += ri * ri;
       }
+    if (dfl) subtract_coarse(p);
     for (int c = 0; c < K; ++c) {
       part0[stride * t + c] = sb[c];
       part0[stride * t + K + c] = srz[c];
@@ -232,6 +495,7 @@ void pcg(const SparseMatrix& A, const double* inv_diag, const double* b, double*
       std::array<double, K> alpha{};
       for (int c = 0; c < K; ++c) alpha[c] = active[c] ? rz[c] / total(part0, c) : 0.0;
       // x += alpha p, r -= alpha q, z = M^-1 r on this thread's rows; partials of r . z, r . r
+      // (and of (A Z)^T z)
       std::array<double, K> rz_new{}, rr_new{};
       for (int i = lo; i < hi; ++i)
         for (int c = 0; c < K; ++c) {
@@ -242,6 +506,10 @@ void pcg(const SparseMatrix& A, const double* inv_diag, const double* b, double*
           rr_new[c] += ri * ri;
         }
       if constexpr (Ichol) apply_block_factor<K>(col, first, diag, last, L, lo, hi, r, z, rz_new);
+      if (dfl) {
+        zero_coarse_part();
+        for (int i = lo; i < hi; ++i) add_az_transpose(i, z_of(i));
+      }
       for (int c = 0; c < K; ++c) {
         part1[stride * t + c] = rz_new[c];
         part1[stride * t + K + c] = rr_new[c];
@@ -260,11 +528,13 @@ void pcg(const SparseMatrix& A, const double* inv_diag, const double* b, double*
         any = any || active[c];
       }
       if (!any || it + 1 == max_iter) break;
+      if (dfl) solve_coarse();
       for (int i = lo; i < hi; ++i)
         for (int c = 0; c < K; ++c)
           if (active[c])
             p[i * K + c] =
                 (Ichol ? z[i * K + c] : inv_diag[i] * r[i * K + c]) + beta[c] * p[i * K + c];
+      if (dfl) subtract_coarse(p);
 #pragma omp barrier  // the product reads p of other threads' rows
     }
     if (t == 0)
@@ -397,10 +667,32 @@ void SpdSystem::set_row_sizes(const std::vector<int>& sizes) {
   for (int r = 0; r < n; ++r) outer[r + 1] = outer[r] + sizes[static_cast<std::size_t>(r)];
 }
 
+void SpdSystem::set_coarse_groups(const std::vector<int>& group, int groups, int dimension) {
+  if (groups == 0) {
+    if (deflation_) deflation_->pending = false;
+    return;
+  }
+  if (group.size() != static_cast<std::size_t>(A_.rows()))
+    throw std::invalid_argument("set_coarse_groups: one group per row of the matrix");
+  if (!deflation_) deflation_ = std::make_unique<Deflation>();
+  deflation_->groups = groups;
+  deflation_->slots = dimension == 3 ? 27 : dimension == 2 ? 9 : 3;
+  deflation_->pending = true;
+  deflation_->group.assign(group.begin(), group.end());
+}
+
 void SpdSystem::prepare(Preconditioner pc) {
+  // auto: Jacobi when deflated (the coarse space does what AMG's levels would, at a fraction of
+  // the setup), else AMG above amg_threshold unknowns.
+  const bool deflation_set = deflation_ && deflation_->pending;
   if (pc == Preconditioner::automatic)
-    pc = A_.rows() > amg_threshold ? Preconditioner::amg : Preconditioner::jacobi;
+    pc = A_.rows() > amg_threshold && !deflation_set ? Preconditioner::amg : Preconditioner::jacobi;
   prepared_ = pc;
+  // The coarse space is built for this matrix (A Z and the factor of Z^T A Z) when the groups
+  // were set for it; hypre's AMG has its own coarse levels.
+  deflate_ = pc != Preconditioner::amg && deflation_set;
+  if (deflation_) deflation_->pending = false;
+  if (deflate_) deflation_->build(A_);
   if (pc == Preconditioner::jacobi) {
     const int n = static_cast<int>(A_.rows());
     inverse_diagonal_.resize(n);
@@ -431,9 +723,10 @@ SolveStats SpdSystem::solve_prepared(const Eigen::VectorXd& b, Eigen::VectorXd& 
     return st;
   }
   if (prepared_ == Preconditioner::amg) return amg_->solve(b, x, tolerance, max_iter);
-  (prepared_ == Preconditioner::ichol ? pcg<1, true> : pcg<1, false>)(A_, inverse_diagonal_.data(),
-                                                                      b.data(), x.data(), tolerance,
-                                                                      max_iter, work_, iwork_, &st);
+  (prepared_ == Preconditioner::ichol
+       ? pcg<1, true>
+       : pcg<1, false>)(A_, inverse_diagonal_.data(), deflate_ ? deflation_.get() : nullptr,
+                        b.data(), x.data(), tolerance, max_iter, work_, iwork_, &st);
   return st;
 }
 
@@ -445,10 +738,10 @@ std::array<SolveStats, K> SpdSystem::solve_prepared_interleaved(const std::vecto
   const auto n = static_cast<std::size_t>(A_.rows());
   if (n == 0) return st;
   if (prepared_ != Preconditioner::amg) {
-    (prepared_ == Preconditioner::ichol ? pcg<K, true>
-                                        : pcg<K, false>)(A_, inverse_diagonal_.data(), b.data(),
-                                                         x.data(), tolerance, max_iter, work_,
-                                                         iwork_, st.data());
+    (prepared_ == Preconditioner::ichol
+         ? pcg<K, true>
+         : pcg<K, false>)(A_, inverse_diagonal_.data(), deflate_ ? deflation_.get() : nullptr,
+                          b.data(), x.data(), tolerance, max_iter, work_, iwork_, st.data());
     return st;
   }
   // AMG takes one column at a time.

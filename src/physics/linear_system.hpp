@@ -21,7 +21,8 @@ struct SolveStats {
 // Rows of an SPD matrix over the unknowns of a step. Row r's entries are appended by the caller in
 // ascending column order through row_begin / add / row_end, or filled in parallel after
 // set_row_sizes.
-class AmgSolver;  // hypre BoomerAMG as the preconditioner of hypre's PCG (linear_system.cpp)
+class AmgSolver;   // hypre BoomerAMG as the preconditioner of hypre's PCG (linear_system.cpp)
+struct Deflation;  // the coarse space of deflated CG (linear_system.cpp)
 
 class SpdSystem {
  public:
@@ -40,6 +41,14 @@ class SpdSystem {
   // Solves A x = b to the relative tolerance, starting from x.
   SolveStats solve(const Eigen::VectorXd& b, Eigen::VectorXd& x, double tolerance, int max_iter,
                    Preconditioner pc);
+  // Deflation (Saad, Yeung, Erhel & Guyomarc'h 2000, SIAM J. Sci. Comput. 21): the CG of our own
+  // (Jacobi or IC) keeps its search directions A-orthogonal to a coarse space of piecewise-constant
+  // vectors, one per group of rows (group[r] in [0, groups): the cells of a grid in `dimension`
+  // dimensions, at least as wide as the coupling radius), and solves the coarse system
+  // Z^T A Z exactly each iteration. The smooth error modes, which a local preconditioner removes
+  // slowest, are then removed at once. Taken up by the next prepare() only (for the matrix as it
+  // is then); groups = 0 turns it off.
+  void set_coarse_groups(const std::vector<int>& group, int groups, int dimension);
   // Several right-hand sides with one factorisation of the preconditioner.
   void prepare(Preconditioner pc);
   SolveStats solve_prepared(const Eigen::VectorXd& b, Eigen::VectorXd& x, double tolerance,
@@ -60,6 +69,8 @@ class SpdSystem {
   std::vector<double> work_;  // its vectors, partial sums and factor, kept between solves
   std::vector<int> iwork_;    // where the factor's rows start and hold their diagonal
   std::unique_ptr<AmgSolver> amg_;
+  std::unique_ptr<Deflation> deflation_;
+  bool deflate_ = false;  // deflation prepared for the current matrix
 };
 
 }  // namespace granmps

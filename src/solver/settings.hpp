@@ -61,11 +61,12 @@ struct SolverSettings {
   double restitution = 0.2;
   double shifting = 0.0;  // particle-shifting coefficient C (0: off)
 
-  double ppe_tolerance = 1e-5;  // residual over the norm of the PPE's source term
+  double ppe_tolerance = 1e-6;  // residual over the norm of the PPE's source term
   int ppe_max_iterations = 2000;
   double viscosity_tolerance = 1e-6;  // relative residual
   int viscosity_max_iterations = 2000;
-  Preconditioner preconditioner = Preconditioner::jacobi;            // of the PPE
+  Preconditioner preconditioner = Preconditioner::jacobi;  // of the PPE
+  double ppe_deflation_cell = 1.6;  // in re_laplacian: cells of the PPE's deflation (0: off)
   Preconditioner viscosity_preconditioner = Preconditioner::jacobi;  // of the viscous solves
 
   WallFriction wall_friction = WallFriction::no_slip;

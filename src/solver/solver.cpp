@@ -241,6 +241,40 @@ int Solver<D>::number_rows(const Neighborhood<D>& nb, IsUnknown&& is_unknown, Sp
 }
 
 template <int D>
+int Solver<D>::group_rows_by_cell(double size) {
+  const auto& x = ps_.position();
+  const Box<D>& box = s_.domain;
+  // Equal cells at least `size` wide: a narrower cell would let a row couple to four cells
+  // along an axis (at a periodic seam), and equal cells over a box symmetric about the axis of a
+  // symmetric collapse make the coarse space, and so every iterate, mirror-symmetric too.
+  std::array<long, D> cells{};
+  Vec<D> width;
+  long total = 1;
+  for (int k = 0; k < D; ++k) {
+    const double extent = box.hi[k] - box.lo[k];
+    cells[k] = std::max(1L, static_cast<long>(std::floor(extent / size)));
+    width[k] = extent / static_cast<double>(cells[k]);
+    total *= cells[k];
+  }
+  coarse_cell_.assign(static_cast<std::size_t>(total), -1);
+  coarse_group_.resize(static_cast<std::size_t>(system_.rows()));
+  int groups = 0;
+  for (std::size_t i = 0; i < ps_.size(); ++i) {
+    const int r = row_of_[i];
+    if (r < 0) continue;
+    long cell = 0;
+    for (int k = D - 1; k >= 0; --k) {
+      const long c = static_cast<long>(std::floor((x[i][k] - box.lo[k]) / width[k]));
+      cell = cell * cells[k] + std::clamp(c, 0L, cells[k] - 1);
+    }
+    int& g = coarse_cell_[static_cast<std::size_t>(cell)];
+    if (g < 0) g = groups++;
+    coarse_group_[static_cast<std::size_t>(r)] = g;
+  }
+  return groups;
+}
+
+template <int D>
 void Solver<D>::predict_velocity() {
   const Neighborhood<D> nb{neighbors_, ps_.position()};
   const auto& kind = ps_.kind();
@@ -543,6 +577,10 @@ void Solver<D>::solve_pressure() {
   assemble();
   if (pin_ungrounded_clusters()) assemble();
   check_finite_system(system_, rhs_.data(), 1, "pressure Poisson solve");
+  if (s_.ppe_deflation_cell > 0.0) {
+    const double cell = s_.ppe_deflation_cell * k_laplacian_.re;
+    system_.set_coarse_groups(coarse_group_, group_rows_by_cell(cell), D);
+  }
   stats_.phase_seconds[phase_ppe_assembly] += seconds_since(assembly_start);
   // The tolerance is tied to the source: the solve stops when its residual is ppe_tolerance of
   // the source's norm, i.e. when all but that share of the divergence and compression that the
