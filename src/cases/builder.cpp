@@ -243,9 +243,12 @@ BuiltCase<D> build_case_unchecked(const CaseParams& p, ParticleSet<D>& ps) {
   };
   s.preconditioner = preconditioner("numerics.preconditioner");
   s.viscosity_preconditioner = preconditioner("numerics.viscosity_preconditioner");
-  s.ppe_deflation_cell = p.number("numerics.ppe_deflation_cell");
-  if (s.ppe_deflation_cell > 0.0 && s.ppe_deflation_cell < 1.0)
-    p.fail("numerics.ppe_deflation_cell", "must be 0 (off) or at least 1 Laplacian radius");
+  for (const auto& [key, cell] :
+       {std::pair{"numerics.ppe_deflation_cell", &s.ppe_deflation_cell},
+        std::pair{"numerics.viscosity_deflation_cell", &s.viscosity_deflation_cell}}) {
+    *cell = p.number(key);
+    if (*cell > 0.0 && *cell < 1.0) p.fail(key, "must be 0 (off) or at least 1 Laplacian radius");
+  }
   const int wall_layers = static_cast<int>(p.integer("numerics.wall_layers"));
   const double re_max = std::max({s.re_density, s.re_gradient, s.re_laplacian});
   const int layers = std::max(wall_layers, static_cast<int>(std::ceil(re_max - 1e-9)));

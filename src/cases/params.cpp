@@ -215,6 +215,9 @@ std::vector<KeySpec> make_keys() {
                   "grouped by square cells this many Laplacian radii wide, and each solve removes "
                   "the groups' piecewise-constant error exactly; 0 turns it off, otherwise at "
                   "least 1"));
+  k.push_back(num("numerics.viscosity_deflation_cell", "re_laplacian", 1.6, 0.0, 1000.0,
+                  "deflated CG for the implicit viscous solves (Jacobi or IC), as "
+                  "numerics.ppe_deflation_cell; 0 turns it off, otherwise at least 1"));
   k.push_back(choice("numerics.viscosity_preconditioner", "jacobi", {"jacobi", "ichol", "amg"},
                      "preconditioner of the implicit viscous solves"));
   k.push_back(num("numerics.courant_limit", "", 1.0, 0.0, 10.0,

@@ -40,8 +40,9 @@ struct Deflation {
     std::vector<double> az_val, e_val;
   };
   std::vector<ThreadPart> parts;
-  // Per thread: the partial sums of Z^T v, then the coarse solution and a work vector (groups K
-  // entries each).
+  // Per thread: the partial sums of Z^T v in `copies` interleaved copies, then the coarse
+  // solution and a work vector (groups K entries each).
+  static constexpr int copies = 4;
   std::vector<double> scratch;
 
   static constexpr int max_slots = 27;
@@ -362,7 +363,9 @@ void pcg(const SparseMatrix& A, const double* inv_diag, Deflation* dfl, const do
   int* last = diag + n;
   int* cursor = last + n;
   const std::size_t coarse_len = dfl ? static_cast<std::size_t>(dfl->groups) * K : 0;
-  if (dfl) dfl->scratch.resize(3 * coarse_len * static_cast<std::size_t>(max_threads));
+  // Per thread: the partials in Deflation::copies copies, the coarse solution, a work vector.
+  const std::size_t coarse_block = (Deflation::copies + 2) * coarse_len;
+  if (dfl) dfl->scratch.resize(coarse_block * static_cast<std::size_t>(max_threads));
 #pragma omp parallel
   {
     const int nt = omp_get_num_threads(), t = omp_get_thread_num();
@@ -374,27 +377,37 @@ void pcg(const SparseMatrix& A, const double* inv_diag, Deflation* dfl, const do
       for (int u = 0; u < nt; ++u) s += buf[stride * u + k];
       return s;
     };
-    // This thread's partial sums of a coarse vector Z^T v, and its coarse solution y.
+    // This thread's partial sums of a coarse vector Z^T v, and its coarse solution y. Row i adds
+    // into copy i mod copies: consecutive rows mostly add into the same groups, and one copy
+    // would chain each addition on the one before.
     double* coarse_part =
-        dfl ? dfl->scratch.data() + 3 * coarse_len * static_cast<std::size_t>(t) : nullptr;
-    double* y = dfl ? coarse_part + coarse_len : nullptr;
+        dfl ? dfl->scratch.data() + coarse_block * static_cast<std::size_t>(t) : nullptr;
+    double* y = dfl ? coarse_part + Deflation::copies * coarse_len : nullptr;
     const int* group = dfl ? dfl->group.data() : nullptr;
-    const auto zero_coarse_part = [&] { std::fill(coarse_part, coarse_part + coarse_len, 0.0); };
+    const auto zero_coarse_part = [&] {
+      std::fill(coarse_part, coarse_part + Deflation::copies * coarse_len, 0.0);
+    };
+    const auto part_of_row = [&](int i) {
+      return coarse_part + static_cast<std::size_t>(i % Deflation::copies) * coarse_len;
+    };
     // Adds row i's share of (A Z)^T v, for v_i = vi.
     const auto add_az_transpose = [&](int i, const std::array<double, K>& vi) {
+      double* part_i = part_of_row(i);
       for (int e = dfl->az_outer[static_cast<std::size_t>(i)];
            e < dfl->az_outer[static_cast<std::size_t>(i) + 1]; ++e) {
         const auto h = static_cast<std::size_t>(dfl->az_group[static_cast<std::size_t>(e)]);
         for (int c = 0; c < K; ++c)
-          coarse_part[h * K + c] += dfl->az_val[static_cast<std::size_t>(e)] * vi[c];
+          part_i[h * K + c] += dfl->az_val[static_cast<std::size_t>(e)] * vi[c];
       }
     };
-    // After a barrier: y = E^-1 (the threads' partials added in thread order).
+    // After a barrier: y = E^-1 (the threads' partials added in thread and copy order).
     const auto solve_coarse = [&] {
       for (std::size_t k = 0; k < coarse_len; ++k) {
         double s = 0.0;
         for (int u = 0; u < nt; ++u)
-          s += dfl->scratch[3 * coarse_len * static_cast<std::size_t>(u) + k];
+          for (int copy = 0; copy < Deflation::copies; ++copy)
+            s += dfl->scratch[coarse_block * static_cast<std::size_t>(u) +
+                              static_cast<std::size_t>(copy) * coarse_len + k];
         y[k] = s;
       }
       dfl->coarse_solve<K>(y, y, y + coarse_len);
@@ -423,7 +436,7 @@ void pcg(const SparseMatrix& A, const double* inv_diag, Deflation* dfl, const do
       zero_coarse_part();
       for (int i = lo; i < hi; ++i)
         for (int c = 0; c < K; ++c)
-          coarse_part[static_cast<std::size_t>(group[i]) * K + c] += r[i * K + c];
+          part_of_row(i)[static_cast<std::size_t>(group[i]) * K + c] += r[i * K + c];
 #pragma omp barrier
       solve_coarse();
       for (int i = lo; i < hi; ++i) {

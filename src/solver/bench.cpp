@@ -24,17 +24,29 @@ struct BenchRun {
   fs::path case_file;
   std::vector<std::string> sets;
   int threads = 0;
-  std::string preconditioner = "auto";  // the default of the case files
+  std::string solver = "default";  // the PPE solver: the case's, or a variant of the sweep
 };
+
+// The PPE solvers that the size sweep compares: Jacobi CG deflated by the coarse cells (the
+// default), plain Jacobi CG, and CG with hypre's BoomerAMG.
+struct SolverVariant {
+  std::string name;
+  std::vector<std::string> sets;
+};
+const std::vector<SolverVariant>& solver_variants() {
+  static const std::vector<SolverVariant> variants = {
+      {"deflated", {"numerics.preconditioner=\"jacobi\""}},
+      {"jacobi", {"numerics.preconditioner=\"jacobi\"", "numerics.ppe_deflation_cell=0"}},
+      {"amg", {"numerics.preconditioner=\"amg\""}}};
+  return variants;
+}
 
 // Runs one case in a child `granmps run` and returns its record: the summary's speed figures, the
 // phase shares and the child's peak resident memory.
 nlohmann::json run_one(const BenchRun& b, const fs::path& dir) {
   const fs::path out = dir / b.label;
   std::vector<std::string> args = {
-      self_executable(), "run",        b.case_file.string(),
-      "--out",           out.string(), "--force",
-      "--quiet",         "--set",      "numerics.preconditioner=\"" + b.preconditioner + "\""};
+      self_executable(), "run", b.case_file.string(), "--out", out.string(), "--force", "--quiet"};
   if (b.threads > 0) {
     args.push_back("--threads");
     args.push_back(std::to_string(b.threads));
@@ -51,7 +63,7 @@ nlohmann::json run_one(const BenchRun& b, const fs::path& dir) {
   nlohmann::json r;
   r["case"] = b.label;
   r["case_file"] = b.case_file.string();
-  r["preconditioner"] = b.preconditioner;
+  r["solver"] = b.solver;
   for (const char* k :
        {"particles", "fluid_particles", "threads", "steps", "simulated_seconds",
         "loop_wall_seconds", "particle_steps_per_second", "wall_seconds_per_simulated_second",
@@ -89,10 +101,10 @@ void print_row(const nlohmann::json& r) {
   const auto& sh = r["phase_share_of_wall"];
   const auto pct = [&](const char* k) { return 100.0 * sh.value(k, 0.0); };
   fmt::print(
-      "{:<22} {:>6} {:>9} {:>3} {:>6} {:>9.3g} {:>9.3g} {:>7.1f} {:>6.1f} {:>7.3g} {:>6.0f}  "
+      "{:<22} {:>8} {:>9} {:>3} {:>6} {:>9.3g} {:>9.3g} {:>7.1f} {:>6.1f} {:>7.3g} {:>6.0f}  "
       "{:>4.0f} {:>4.0f} {:>4.0f} {:>4.0f} {:>4.0f} {:>4.0f} {:>4.0f}\n",
-      r["case"].get<std::string>(), r["preconditioner"].get<std::string>(),
-      r["particles"].get<long>(), r["threads"].get<int>(), r["steps"].get<double>(),
+      r["case"].get<std::string>(), r["solver"].get<std::string>(), r["particles"].get<long>(),
+      r["threads"].get<int>(), r["steps"].get<double>(),
       r["particle_steps_per_second"].get<double>(),
       r["wall_seconds_per_simulated_second"].get<double>(),
       r["ppe_iterations_per_step"].get<double>(), r["viscosity_iterations_per_step"].get<double>(),
@@ -130,27 +142,31 @@ int run_bench(const BenchOptions& opt) {
                                     fmt::format("output.interval={:.6g}", end), "output.vtu=false",
                                     "output.checkpoint_wall_interval=0"};
   };
-  // The size sweep with both preconditioners, to choose by measurement.
+  // The size sweep with each PPE solver, to choose by measurement.
   const std::vector<double> sizes =
       opt.quick ? std::vector<double>{1e3, 1e4} : std::vector<double>{1e3, 1e4, 1e5, 1e6};
-  for (const std::string pc : {"jacobi", "amg"})
+  const auto with = [](std::vector<std::string> sets, const SolverVariant& v) {
+    sets.insert(sets.end(), v.sets.begin(), v.sets.end());
+    return sets;
+  };
+  for (const auto& v : solver_variants())
     for (double n : sizes)
       runs.push_back({fmt::format("dambreak_N{:.0e}", n), dambreak,
-                      short_dambreak(n, n >= 1e6 ? 5 : 20), threads, pc});
-  // The thread speed-up at about 1e5 particles, with each preconditioner (hypre's AMG runs on one
+                      with(short_dambreak(n, n >= 1e6 ? 5 : 20), v), threads, v.name});
+  // The thread speed-up at about 1e5 particles, with each solver (hypre's AMG runs on one
   // thread: Debian builds it without OpenMP).
   const double n_speedup = opt.quick ? 1e4 : 1e5;
-  for (const std::string pc : {"jacobi", "amg"})
+  for (const auto& v : solver_variants())
     for (int t : {1, 2})
       runs.push_back({fmt::format("speedup_N{:.0e}_t{}", n_speedup, t), dambreak,
-                      short_dambreak(n_speedup, 20), t, pc});
+                      with(short_dambreak(n_speedup, 20), v), t, v.name});
 
   const fs::path dir = fs::temp_directory_path() / fmt::format("granmps_bench_{}", ::getpid());
   fs::create_directories(dir);
   fmt::print(
-      "{:<22} {:>6} {:>9} {:>3} {:>6} {:>9} {:>9} {:>7} {:>6} {:>7} {:>6}  {:>4} {:>4} {:>4} "
+      "{:<22} {:>8} {:>9} {:>3} {:>6} {:>9} {:>9} {:>7} {:>6} {:>7} {:>6}  {:>4} {:>4} {:>4} "
       "{:>4} {:>4} {:>4} {:>4}\n",
-      "case", "precon", "particles", "thr", "steps", "p-steps/s", "wall/sim", "PPE it", "visc it",
+      "case", "solver", "particles", "thr", "steps", "p-steps/s", "wall/sim", "PPE it", "visc it",
       "wall s", "B/part", "nb%", "rh%", "vis%", "asm%", "ppe%", "cor%", "out%");
   nlohmann::json records = nlohmann::json::array();
   for (const auto& b : runs) {
@@ -161,28 +177,29 @@ int run_bench(const BenchOptions& opt) {
 
   nlohmann::json derived;
   derived["speedup_particles"] = n_speedup;
-  for (const std::string pc : {"jacobi", "amg"}) {
+  std::string speedups, exponents;
+  for (const auto& v : solver_variants()) {
     double t1 = 0, t2 = 0;
-    for (const auto& r : records)
-      if (r["case"].get<std::string>().rfind("speedup_", 0) == 0 && r["preconditioner"] == pc)
-        (r["threads"].get<int>() == 1 ? t1 : t2) = r["loop_wall_seconds"].get<double>();
-    derived["speedup_1_to_2_threads_" + pc] = t2 > 0 ? t1 / t2 : 0.0;
-  }
-  for (const std::string pc : {"jacobi", "amg"}) {
     std::vector<double> n, t;
-    for (const auto& r : records)
-      if (r["case"].get<std::string>().rfind("dambreak_N", 0) == 0 && r["preconditioner"] == pc) {
+    for (const auto& r : records) {
+      if (r["solver"] != v.name) continue;
+      const auto label = r["case"].get<std::string>();
+      if (label.rfind("speedup_", 0) == 0)
+        (r["threads"].get<int>() == 1 ? t1 : t2) = r["loop_wall_seconds"].get<double>();
+      if (label.rfind("dambreak_N", 0) == 0) {
         n.push_back(r["particles"].get<double>());
         t.push_back(r["ppe_solve_seconds_per_step"].get<double>());
       }
-    derived["ppe_solve_time_exponent_" + pc] = log_log_slope(n, t);
+    }
+    derived["speedup_1_to_2_threads_" + v.name] = t2 > 0 ? t1 / t2 : 0.0;
+    derived["ppe_solve_time_exponent_" + v.name] = log_log_slope(n, t);
+    speedups +=
+        fmt::format("{}{:.2f}x ({})", speedups.empty() ? "" : ", ", t2 > 0 ? t1 / t2 : 0.0, v.name);
+    exponents +=
+        fmt::format("{}{:.2f} ({})", exponents.empty() ? "" : ", ", log_log_slope(n, t), v.name);
   }
-  fmt::print("\nspeed-up from 1 to 2 threads at N = {:.0e}: {:.2f}x (Jacobi), {:.2f}x (AMG)\n",
-             n_speedup, derived["speedup_1_to_2_threads_jacobi"].get<double>(),
-             derived["speedup_1_to_2_threads_amg"].get<double>());
-  fmt::print("PPE solve time per step ~ N^p over the sweep: p = {:.2f} (Jacobi), {:.2f} (AMG)\n",
-             derived["ppe_solve_time_exponent_jacobi"].get<double>(),
-             derived["ppe_solve_time_exponent_amg"].get<double>());
+  fmt::print("\nspeed-up from 1 to 2 threads at N = {:.0e}: {}\n", n_speedup, speedups);
+  fmt::print("PPE solve time per step ~ N^p over the sweep: p = {}\n", exponents);
   fmt::print(
       "Columns: p-steps/s = particle-steps per second; wall/sim = wall s per simulated s; PPE it "
       "and visc it per step; B/part = peak resident memory per particle (bytes); the last seven: "

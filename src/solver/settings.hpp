@@ -66,7 +66,8 @@ struct SolverSettings {
   double viscosity_tolerance = 1e-6;  // relative residual
   int viscosity_max_iterations = 2000;
   Preconditioner preconditioner = Preconditioner::jacobi;  // of the PPE
-  double ppe_deflation_cell = 1.6;  // in re_laplacian: cells of the PPE's deflation (0: off)
+  double ppe_deflation_cell = 1.6;        // in re_laplacian: cells of the PPE's deflation (0: off)
+  double viscosity_deflation_cell = 1.6;  // the same for the implicit viscous solves
   Preconditioner viscosity_preconditioner = Preconditioner::jacobi;  // of the viscous solves
 
   WallFriction wall_friction = WallFriction::no_slip;

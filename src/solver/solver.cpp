@@ -241,6 +241,12 @@ int Solver<D>::number_rows(const Neighborhood<D>& nb, IsUnknown&& is_unknown, Sp
 }
 
 template <int D>
+void Solver<D>::deflate_by_cells(double cell) {
+  if (cell > 0.0)
+    system_.set_coarse_groups(coarse_group_, group_rows_by_cell(cell * k_laplacian_.re), D);
+}
+
+template <int D>
 int Solver<D>::group_rows_by_cell(double size) {
   const auto& x = ps_.position();
   const Box<D>& box = s_.domain;
@@ -360,6 +366,7 @@ void Solver<D>::predict_velocity() {
     }
   }
   check_finite_system(system_, b_visc_.data(), D, "viscosity solve");
+  deflate_by_cells(s_.viscosity_deflation_cell);
   system_.prepare(s_.viscosity_preconditioner);
   const auto st = system_.solve_prepared_interleaved<D>(b_visc_, x_visc_, s_.viscosity_tolerance,
                                                         s_.viscosity_max_iterations);
@@ -577,10 +584,7 @@ void Solver<D>::solve_pressure() {
   assemble();
   if (pin_ungrounded_clusters()) assemble();
   check_finite_system(system_, rhs_.data(), 1, "pressure Poisson solve");
-  if (s_.ppe_deflation_cell > 0.0) {
-    const double cell = s_.ppe_deflation_cell * k_laplacian_.re;
-    system_.set_coarse_groups(coarse_group_, group_rows_by_cell(cell), D);
-  }
+  deflate_by_cells(s_.ppe_deflation_cell);
   stats_.phase_seconds[phase_ppe_assembly] += seconds_since(assembly_start);
   // The tolerance is tied to the source: the solve stops when its residual is ppe_tolerance of
   // the source's norm, i.e. when all but that share of the divergence and compression that the

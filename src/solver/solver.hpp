@@ -129,6 +129,8 @@ class Solver {
   // `size` wide over the domain, the occupied cells numbered in row order (coarse_group_);
   // returns how many.
   int group_rows_by_cell(double size);
+  // Deflates the next solve of system_ by cells `cell` Laplacian radii wide (0: not).
+  void deflate_by_cells(double cell);
   // Stops a solve before it starts when its matrix or right-hand side holds a NaN or Inf, naming
   // the particle of the first such row and the first non-finite field (b holds per_row
   // right-hand sides per row, interleaved).
