@@ -327,14 +327,36 @@ TEST_P(Ppe, DeflatedInterleavedColumnsMeetTheTolerance) {
 }
 
 // Cells narrower than the coupling radius would couple a row to more than the adjacent cells:
-// refused with an error rather than a wrong coarse matrix.
+// refused with an error rather than a wrong coarse matrix (when the solve builds the coarse
+// space, i.e. when its start does not already meet the tolerance).
 TEST_P(Ppe, DeflationRefusesCellsNarrowerThanTheCoupling) {
   Assembled a;
   constexpr int n = 20;
   assemble(a, n, GetParam(), 1e-3, 20u);
   const Groups groups = lattice_groups(a, n, 1);
   a.system.set_coarse_groups(groups.of_row, groups.count, 2);
-  EXPECT_THROW(a.system.prepare(Preconditioner::jacobi), std::logic_error);
+  a.system.prepare(Preconditioner::jacobi);
+  const Eigen::VectorXd b = random_rhs(a.system.rows(), 10u);
+  Eigen::VectorXd x = Eigen::VectorXd::Zero(b.size());
+  EXPECT_THROW(a.system.solve_prepared(b, x, 1e-8, 100), std::logic_error);
+}
+
+// A start that already meets the tolerance is returned as it is, deflated or not: no coarse
+// correction moves it (the viscous prediction of water starts converged step after step).
+TEST_P(Ppe, DeflatedSolveFromAConvergedStartLeavesItAlone) {
+  Assembled a;
+  constexpr int n = 30;
+  assemble(a, n, GetParam(), 1e-3, 21u);
+  const Eigen::VectorXd b = random_rhs(a.system.rows(), 11u);
+  Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> ldlt(a.reference);
+  const Eigen::VectorXd exact = ldlt.solve(b);
+  const Groups groups = lattice_groups(a, n, 5);
+  a.system.set_coarse_groups(groups.of_row, groups.count, 2);
+  Eigen::VectorXd x = exact;
+  const SolveStats st = a.system.solve(b, x, 1e-8, 100, Preconditioner::jacobi);
+  EXPECT_EQ(st.iterations, 0);
+  EXPECT_TRUE(st.converged);
+  EXPECT_EQ((x - exact).norm(), 0.0);
 }
 
 INSTANTIATE_TEST_SUITE_P(LatticeAndJittered, Ppe, ::testing::Values(0.0, 0.2));

@@ -702,10 +702,11 @@ void SpdSystem::prepare(Preconditioner pc) {
     pc = A_.rows() > amg_threshold && !deflation_set ? Preconditioner::amg : Preconditioner::jacobi;
   prepared_ = pc;
   // The coarse space is built for this matrix (A Z and the factor of Z^T A Z) when the groups
-  // were set for it; hypre's AMG has its own coarse levels.
+  // were set for it, by the first solve that does not already start converged; hypre's AMG has
+  // its own coarse levels.
   deflate_ = pc != Preconditioner::amg && deflation_set;
+  deflation_built_ = false;
   if (deflation_) deflation_->pending = false;
-  if (deflate_) deflation_->build(A_);
   if (pc == Preconditioner::jacobi) {
     const int n = static_cast<int>(A_.rows());
     inverse_diagonal_.resize(n);
@@ -727,6 +728,47 @@ void SpdSystem::prepare(Preconditioner pc) {
   }
 }
 
+template <int K>
+Deflation* SpdSystem::deflation_for(const double* b, const double* x, double tolerance) {
+  if (!deflate_) return nullptr;
+  if (deflation_built_) return deflation_.get();
+  // A warm start that already meets the tolerance in every column (the viscous prediction of
+  // water, step after step) needs no coarse space, which costs about ten products to build.
+  const int n = static_cast<int>(A_.rows());
+  const int* outer = A_.outerIndexPtr();
+  const int* col = A_.innerIndexPtr();
+  const double* val = A_.valuePtr();
+  // Partial sums per thread, added in thread order: the same decision on every run.
+  std::vector<std::array<double, 2 * K>> part(static_cast<std::size_t>(omp_get_max_threads()));
+#pragma omp parallel
+  {
+    std::array<double, 2 * K> sums{};
+#pragma omp for schedule(static)
+    for (int i = 0; i < n; ++i) {
+      const auto ax = row_dot<K>(val, col, outer[i], outer[i + 1], x);
+      for (int c = 0; c < K; ++c) {
+        const double r = b[i * K + c] - ax[c];
+        sums[c] += r * r;
+        sums[K + c] += b[i * K + c] * b[i * K + c];
+      }
+    }
+    part[static_cast<std::size_t>(omp_get_thread_num())] = sums;
+  }
+  std::array<double, K> rr{}, bb{};
+  for (const auto& sums : part)
+    for (int c = 0; c < K; ++c) {
+      rr[c] += sums[c];
+      bb[c] += sums[K + c];
+    }
+  bool converged = true;
+  for (int c = 0; c < K; ++c)
+    converged = converged && bb[c] > 0.0 && rr[c] <= tolerance * tolerance * bb[c];
+  if (converged) return nullptr;
+  deflation_->build(A_);
+  deflation_built_ = true;
+  return deflation_.get();
+}
+
 SolveStats SpdSystem::solve_prepared(const Eigen::VectorXd& b, Eigen::VectorXd& x, double tolerance,
                                      int max_iter) {
   SolveStats st;
@@ -738,8 +780,9 @@ SolveStats SpdSystem::solve_prepared(const Eigen::VectorXd& b, Eigen::VectorXd& 
   if (prepared_ == Preconditioner::amg) return amg_->solve(b, x, tolerance, max_iter);
   (prepared_ == Preconditioner::ichol
        ? pcg<1, true>
-       : pcg<1, false>)(A_, inverse_diagonal_.data(), deflate_ ? deflation_.get() : nullptr,
-                        b.data(), x.data(), tolerance, max_iter, work_, iwork_, &st);
+       : pcg<1, false>)(A_, inverse_diagonal_.data(),
+                        deflation_for<1>(b.data(), x.data(), tolerance), b.data(), x.data(),
+                        tolerance, max_iter, work_, iwork_, &st);
   return st;
 }
 
@@ -753,8 +796,9 @@ std::array<SolveStats, K> SpdSystem::solve_prepared_interleaved(const std::vecto
   if (prepared_ != Preconditioner::amg) {
     (prepared_ == Preconditioner::ichol
          ? pcg<K, true>
-         : pcg<K, false>)(A_, inverse_diagonal_.data(), deflate_ ? deflation_.get() : nullptr,
-                          b.data(), x.data(), tolerance, max_iter, work_, iwork_, st.data());
+         : pcg<K, false>)(A_, inverse_diagonal_.data(),
+                          deflation_for<K>(b.data(), x.data(), tolerance), b.data(), x.data(),
+                          tolerance, max_iter, work_, iwork_, st.data());
     return st;
   }
   // AMG takes one column at a time.

@@ -70,7 +70,12 @@ class SpdSystem {
   std::vector<int> iwork_;    // where the factor's rows start and hold their diagonal
   std::unique_ptr<AmgSolver> amg_;
   std::unique_ptr<Deflation> deflation_;
-  bool deflate_ = false;  // deflation prepared for the current matrix
+  bool deflate_ = false;          // deflation prepared for the current matrix
+  bool deflation_built_ = false;  // and its coarse space built
+  // The coarse space for a solve from x, built on first need; null where the start already
+  // meets the tolerance or there is no deflation.
+  template <int K>
+  Deflation* deflation_for(const double* b, const double* x, double tolerance);
 };
 
 }  // namespace granmps
