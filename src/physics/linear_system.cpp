@@ -378,8 +378,9 @@ void pcg(const SparseMatrix& A, const double* inv_diag, Deflation* dfl, const do
       return s;
     };
     // This thread's partial sums of a coarse vector Z^T v, and its coarse solution y. Row i adds
-    // into copy i mod copies: consecutive rows mostly add into the same groups, and one copy
-    // would chain each addition on the one before.
+    // into copy i mod copies, so that consecutive rows, which mostly add into the same groups,
+    // do not wait on each other's additions (no difference measured on the 2e4-unknown dam
+    // break, 2026-12-16; the copies cost 4 coarse vectors a thread).
     double* coarse_part =
         dfl ? dfl->scratch.data() + coarse_block * static_cast<std::size_t>(t) : nullptr;
     double* y = dfl ? coarse_part + Deflation::copies * coarse_len : nullptr;
