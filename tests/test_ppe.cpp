@@ -284,7 +284,8 @@ TEST_P(Ppe, DeflationReachesTheToleranceInFewerIterations) {
       SCOPED_TRACE(::testing::Message() << "tolerance " << tol);
       Eigen::VectorXd plain = Eigen::VectorXd::Zero(b.size());
       const SolveStats st_plain = a.system.solve(b, plain, tol, 20000, pc);
-      a.system.set_coarse_groups(groups.of_row, groups.count, 2);
+      a.system.coarse_group_of_row() = groups.of_row;
+      a.system.set_coarse_groups(groups.count, 2);
       Eigen::VectorXd x = Eigen::VectorXd::Zero(b.size());
       const SolveStats st = a.system.solve(b, x, tol, 20000, pc);
       EXPECT_TRUE(st.converged);
@@ -315,7 +316,8 @@ TEST_P(Ppe, DeflatedInterleavedColumnsMeetTheTolerance) {
     for (std::size_t i = 0; i < rows; ++i) b[i * K + c] = bc[c][static_cast<Eigen::Index>(i)];
   }
   const Groups groups = lattice_groups(a, n, 5);
-  a.system.set_coarse_groups(groups.of_row, groups.count, 2);
+  a.system.coarse_group_of_row() = groups.of_row;
+  a.system.set_coarse_groups(groups.count, 2);
   a.system.prepare(Preconditioner::jacobi);
   const auto st = a.system.solve_prepared_interleaved<K>(b, x, 1e-8, 5000);
   for (int c = 0; c < K; ++c) {
@@ -334,7 +336,8 @@ TEST_P(Ppe, DeflationRefusesCellsNarrowerThanTheCoupling) {
   constexpr int n = 20;
   assemble(a, n, GetParam(), 1e-3, 20u);
   const Groups groups = lattice_groups(a, n, 1);
-  a.system.set_coarse_groups(groups.of_row, groups.count, 2);
+  a.system.coarse_group_of_row() = groups.of_row;
+  a.system.set_coarse_groups(groups.count, 2);
   a.system.prepare(Preconditioner::jacobi);
   const Eigen::VectorXd b = random_rhs(a.system.rows(), 10u);
   Eigen::VectorXd x = Eigen::VectorXd::Zero(b.size());
@@ -351,7 +354,8 @@ TEST_P(Ppe, DeflatedSolveFromAConvergedStartLeavesItAlone) {
   Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> ldlt(a.reference);
   const Eigen::VectorXd exact = ldlt.solve(b);
   const Groups groups = lattice_groups(a, n, 5);
-  a.system.set_coarse_groups(groups.of_row, groups.count, 2);
+  a.system.coarse_group_of_row() = groups.of_row;
+  a.system.set_coarse_groups(groups.count, 2);
   Eigen::VectorXd x = exact;
   const SolveStats st = a.system.solve(b, x, 1e-8, 100, Preconditioner::jacobi);
   EXPECT_EQ(st.iterations, 0);

@@ -681,18 +681,21 @@ void SpdSystem::set_row_sizes(const std::vector<int>& sizes) {
   for (int r = 0; r < n; ++r) outer[r + 1] = outer[r] + sizes[static_cast<std::size_t>(r)];
 }
 
-void SpdSystem::set_coarse_groups(const std::vector<int>& group, int groups, int dimension) {
+std::vector<int>& SpdSystem::coarse_group_of_row() {
+  if (!deflation_) deflation_ = std::make_unique<Deflation>();
+  return deflation_->group;
+}
+
+void SpdSystem::set_coarse_groups(int groups, int dimension) {
   if (groups == 0) {
     if (deflation_) deflation_->pending = false;
     return;
   }
-  if (group.size() != static_cast<std::size_t>(A_.rows()))
+  if (!deflation_ || deflation_->group.size() != static_cast<std::size_t>(A_.rows()))
     throw std::invalid_argument("set_coarse_groups: one group per row of the matrix");
-  if (!deflation_) deflation_ = std::make_unique<Deflation>();
   deflation_->groups = groups;
   deflation_->slots = dimension == 3 ? 27 : dimension == 2 ? 9 : 3;
   deflation_->pending = true;
-  deflation_->group.assign(group.begin(), group.end());
 }
 
 void SpdSystem::prepare(Preconditioner pc) {

@@ -43,12 +43,14 @@ class SpdSystem {
                    Preconditioner pc);
   // Deflation (Saad, Yeung, Erhel & Guyomarc'h 2000, SIAM J. Sci. Comput. 21): the CG of our own
   // (Jacobi or IC) keeps its search directions A-orthogonal to a coarse space of piecewise-constant
-  // vectors, one per group of rows (group[r] in [0, groups): the cells of a grid in `dimension`
-  // dimensions, at least as wide as the coupling radius), and solves the coarse system
+  // vectors, one per group of rows (coarse_group_of_row()[r] in [0, groups): the cells of a grid in
+  // `dimension` dimensions, at least as wide as the coupling radius), and solves the coarse system
   // Z^T A Z exactly each iteration. The smooth error modes, which a local preconditioner removes
   // slowest, are then removed at once. Taken up by the next prepare() only (for the matrix as it
   // is then); groups = 0 turns it off.
-  void set_coarse_groups(const std::vector<int>& group, int groups, int dimension);
+  // The caller fills coarse_group_of_row() (one group per row), then calls set_coarse_groups.
+  std::vector<int>& coarse_group_of_row();
+  void set_coarse_groups(int groups, int dimension);
   // Several right-hand sides with one factorisation of the preconditioner.
   void prepare(Preconditioner pc);
   SolveStats solve_prepared(const Eigen::VectorXd& b, Eigen::VectorXd& x, double tolerance,

@@ -191,12 +191,11 @@ int run_bench(const BenchOptions& opt) {
         t.push_back(r["ppe_solve_seconds_per_step"].get<double>());
       }
     }
-    derived["speedup_1_to_2_threads_" + v.name] = t2 > 0 ? t1 / t2 : 0.0;
-    derived["ppe_solve_time_exponent_" + v.name] = log_log_slope(n, t);
-    speedups +=
-        fmt::format("{}{:.2f}x ({})", speedups.empty() ? "" : ", ", t2 > 0 ? t1 / t2 : 0.0, v.name);
-    exponents +=
-        fmt::format("{}{:.2f} ({})", exponents.empty() ? "" : ", ", log_log_slope(n, t), v.name);
+    const double speedup = t2 > 0 ? t1 / t2 : 0.0, exponent = log_log_slope(n, t);
+    derived["speedup_1_to_2_threads_" + v.name] = speedup;
+    derived["ppe_solve_time_exponent_" + v.name] = exponent;
+    speedups += fmt::format("{}{:.2f}x ({})", speedups.empty() ? "" : ", ", speedup, v.name);
+    exponents += fmt::format("{}{:.2f} ({})", exponents.empty() ? "" : ", ", exponent, v.name);
   }
   fmt::print("\nspeed-up from 1 to 2 threads at N = {:.0e}: {}\n", n_speedup, speedups);
   fmt::print("PPE solve time per step ~ N^p over the sweep: p = {}\n", exponents);

@@ -242,8 +242,7 @@ int Solver<D>::number_rows(const Neighborhood<D>& nb, IsUnknown&& is_unknown, Sp
 
 template <int D>
 void Solver<D>::deflate_by_cells(double cell) {
-  if (cell > 0.0)
-    system_.set_coarse_groups(coarse_group_, group_rows_by_cell(cell * k_laplacian_.re), D);
+  if (cell > 0.0) system_.set_coarse_groups(group_rows_by_cell(cell * k_laplacian_.re), D);
 }
 
 template <int D>
@@ -263,7 +262,8 @@ int Solver<D>::group_rows_by_cell(double size) {
     total *= cells[k];
   }
   coarse_cell_.assign(static_cast<std::size_t>(total), -1);
-  coarse_group_.resize(static_cast<std::size_t>(system_.rows()));
+  std::vector<int>& group_of_row = system_.coarse_group_of_row();
+  group_of_row.resize(static_cast<std::size_t>(system_.rows()));
   int groups = 0;
   for (std::size_t i = 0; i < ps_.size(); ++i) {
     const int r = row_of_[i];
@@ -275,7 +275,7 @@ int Solver<D>::group_rows_by_cell(double size) {
     }
     int& g = coarse_cell_[static_cast<std::size_t>(cell)];
     if (g < 0) g = groups++;
-    coarse_group_[static_cast<std::size_t>(r)] = g;
+    group_of_row[static_cast<std::size_t>(r)] = g;
   }
   return groups;
 }

@@ -126,8 +126,8 @@ class Solver {
   template <typename IsUnknown>
   int number_rows(const Neighborhood<D>& nb, IsUnknown&& is_unknown, SpdSystem& system);
   // The groups of a deflated solve: the particles of the rows binned by equal cells at least
-  // `size` wide over the domain, the occupied cells numbered in row order (coarse_group_);
-  // returns how many.
+  // `size` wide over the domain, the occupied cells numbered in row order (into the system's
+  // coarse_group_of_row()); returns how many.
   int group_rows_by_cell(double size);
   // Deflates the next solve of system_ by cells `cell` Laplacian radii wide (0: not).
   void deflate_by_cells(double cell);
@@ -150,8 +150,8 @@ class Solver {
   // storage (at 1e6 particles the second matrix would cost 100 bytes a particle).
   SpdSystem system_;
   std::vector<int> row_of_, row_sizes_, unknown_state_;
-  std::vector<int> coarse_group_, coarse_cell_;  // deflation: group of each row, cell numbering
-  std::vector<char> grounded_;                   // PPE rows that touch a surface particle
+  std::vector<int> coarse_cell_;  // deflation: the group of each cell of the grid, or -1
+  std::vector<char> grounded_;    // PPE rows that touch a surface particle
   Eigen::VectorXd rhs_, sol_, source_;
   std::vector<double> b_visc_, x_visc_;  // viscous right-hand sides and solutions, interleaved
   std::vector<Vec<D>> u_star_, scratch_, u_div_;
