@@ -393,3 +393,61 @@ TEST(Ppe, ClosedBoxIsPinnedOnceAndSolves) {
 
 }  // namespace
 }  // namespace granmps
+
+namespace granmps {
+namespace {
+
+// The retry backup holds the fields of Lifetime::state only (run.cpp): a step retried from it
+// must be the step retried from a copy of every field, bit for bit, even when the other fields
+// hold NaN (a field read before the step computes it would spread the NaN or change a bit). Run on
+// a Newtonian dam break (diagnostics skipped between frames), a mu(I) column and the column with
+// Coulomb walls (which read p+), each a few steps into its flow so that particles have re-sorted.
+TEST(Retry, StateFieldsAloneDetermineTheRetriedStep) {
+  const std::vector<std::pair<std::string, std::vector<std::string>>> cases = {
+      {"dambreak.toml", {"numerics.spacing=0.01"}},
+      {"column_a1.25.toml", {"numerics.spacing=5e-3"}},
+      {"column_a1.25.toml", {"numerics.spacing=5e-3", "material.wall_friction=\"coulomb\""}}};
+  for (const auto& [file, sets] : cases) {
+    SCOPED_TRACE(file + (sets.size() > 1 ? " (coulomb)" : ""));
+    const CaseParams p = parse_case((testing::kSourceDir / "cases" / file).string(), sets);
+    ParticleSet<2> ps;
+    BuiltCase<2> bc = build_case<2>(p, ps);
+    Solver<2> solver(ps, bc.settings, std::move(bc.rheology));
+    solver.refresh_diagnostics();
+    for (int s = 0; s < 8; ++s) solver.step();
+    Checkpoint every, state;
+    store_particles(ps, every);
+    store_particles(ps, state, Fields::state);
+    EXPECT_LT(state.reals.size(), every.reals.size());
+    const double t0 = solver.time(), dt0 = solver.dt();
+    solver.step();  // the attempt that a retry throws away
+    const auto retry = [&](const Checkpoint& from, Fields which) {
+      load_particles(from, ps, which);
+      if (which == Fields::state) {
+        for (auto& f : ps.scalars())
+          if (f.lifetime == Lifetime::step) std::fill(f.data.begin(), f.data.end(), std::nan(""));
+        for (auto& f : ps.ints())
+          if (f.lifetime == Lifetime::step) std::fill(f.data.begin(), f.data.end(), -7);
+      }
+      solver.set_time(t0);
+      solver.set_dt(dt0);
+      solver.step();
+      Checkpoint after;
+      store_particles(ps, after);
+      return after;
+    };
+    const Checkpoint a = retry(every, Fields::all), b = retry(state, Fields::state);
+    ASSERT_EQ(a.reals.size(), b.reals.size());
+    for (const auto& [name, v] : a.reals) {
+      const auto& w = b.reals.at(name);
+      ASSERT_EQ(v.size(), w.size()) << name;
+      for (std::size_t i = 0; i < v.size(); ++i)
+        ASSERT_TRUE(v[i] == w[i] || (std::isnan(v[i]) && std::isnan(w[i])))
+            << name << "[" << i << "]: " << v[i] << " against " << w[i];
+    }
+    for (const auto& [name, v] : a.ints) EXPECT_EQ(v, b.ints.at(name)) << name;
+  }
+}
+
+}  // namespace
+}  // namespace granmps

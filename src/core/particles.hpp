@@ -32,11 +32,17 @@ inline bool is_boundary(std::int32_t k) {
 
 // Whether a field is written to the VTU files; every field is always in checkpoints.
 enum class Output { yes, no };
+// Whether a field carries state from one step to the next (positions, velocities, the pressure
+// that warm-starts the PPE, the surface flags that the rheology reads), or is recomputed by every
+// step before it is read (number density, rheology, diagnostics). The retry backup of a step
+// keeps only the state: at 1e6 particles the rest would cost 64 bytes a particle.
+enum class Lifetime { state, step };
 
 template <typename T>
 struct NamedField {
   std::string name;
   Output output;
+  Lifetime lifetime;
   std::vector<T> data;
 };
 
@@ -57,14 +63,17 @@ class ParticleSet {
 
   std::size_t size() const { return n_; }
 
-  std::vector<double>& add_scalar(const std::string& name, Output out = Output::yes) {
-    return add_to(scalars_, name, out).data;
+  std::vector<double>& add_scalar(const std::string& name, Output out = Output::yes,
+                                  Lifetime life = Lifetime::state) {
+    return add_to(scalars_, name, out, life).data;
   }
-  std::vector<Vec<D>>& add_vector(const std::string& name, Output out = Output::yes) {
-    return add_to(vectors_, name, out).data;
+  std::vector<Vec<D>>& add_vector(const std::string& name, Output out = Output::yes,
+                                  Lifetime life = Lifetime::state) {
+    return add_to(vectors_, name, out, life).data;
   }
-  std::vector<std::int32_t>& add_int(const std::string& name, Output out = Output::yes) {
-    return add_to(ints_, name, out).data;
+  std::vector<std::int32_t>& add_int(const std::string& name, Output out = Output::yes,
+                                     Lifetime life = Lifetime::state) {
+    return add_to(ints_, name, out, life).data;
   }
 
   std::vector<double>& scalar(const std::string& name) { return find(scalars_, name).data; }
@@ -123,9 +132,10 @@ class ParticleSet {
 
  private:
   template <typename T>
-  NamedField<T>& add_to(std::deque<NamedField<T>>& fields, const std::string& name, Output out) {
+  NamedField<T>& add_to(std::deque<NamedField<T>>& fields, const std::string& name, Output out,
+                        Lifetime life) {
     if (has(name)) throw std::logic_error("particle field registered twice: " + name);
-    fields.push_back(NamedField<T>{name, out, std::vector<T>(n_, T{})});
+    fields.push_back(NamedField<T>{name, out, life, std::vector<T>(n_, T{})});
     return fields.back();
   }
   template <typename T>

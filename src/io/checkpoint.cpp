@@ -115,17 +115,25 @@ void add_views(const Checkpoint& c, BlockViews& b) {
   for (const auto& [name, s] : c.texts) b.texts[name] = {s.data(), s.size()};
 }
 
-// Every registered field as "particle/<name>"; a vector field is D doubles per particle in the
-// order of the Vec<D> array itself.
+template <typename T>
+bool selected(const NamedField<T>& f, Fields which) {
+  return which == Fields::all || f.lifetime == Lifetime::state;
+}
+
+// Every registered field (of `which`) as "particle/<name>"; a vector field is D doubles per
+// particle in the order of the Vec<D> array itself.
 template <int D>
-void add_particle_views(const ParticleSet<D>& ps, BlockViews& b) {
+void add_particle_views(const ParticleSet<D>& ps, BlockViews& b, Fields which = Fields::all) {
   static_assert(sizeof(Vec<D>) == D * sizeof(double), "Vec<D> must be D packed doubles");
   const std::size_t n = ps.size();
   b.particle_count = static_cast<std::int32_t>(n);
   b.ints["particle/count"] = {&b.particle_count, 1};
-  for (const auto& f : ps.scalars()) b.reals["particle/" + f.name] = {f.data.data(), n};
-  for (const auto& f : ps.vectors()) b.reals["particle/" + f.name] = {f.data.data(), n * D};
-  for (const auto& f : ps.ints()) b.ints["particle/" + f.name] = {f.data.data(), n};
+  for (const auto& f : ps.scalars())
+    if (selected(f, which)) b.reals["particle/" + f.name] = {f.data.data(), n};
+  for (const auto& f : ps.vectors())
+    if (selected(f, which)) b.reals["particle/" + f.name] = {f.data.data(), n * D};
+  for (const auto& f : ps.ints())
+    if (selected(f, which)) b.ints["particle/" + f.name] = {f.data.data(), n};
 }
 
 // Streams the blocks to the file behind the header, checksumming as it goes: no copy of the
@@ -245,9 +253,9 @@ Checkpoint read_checkpoint(const std::filesystem::path& file) {
 }
 
 template <int D>
-void store_particles(const ParticleSet<D>& ps, Checkpoint& c) {
+void store_particles(const ParticleSet<D>& ps, Checkpoint& c, Fields which) {
   BlockViews b;
-  add_particle_views(ps, b);
+  add_particle_views(ps, b, which);
   for (const auto& [name, v] : b.reals) {
     const auto* d = static_cast<const double*>(v.data);
     c.reals[name].assign(d, d + v.count);
@@ -259,7 +267,7 @@ void store_particles(const ParticleSet<D>& ps, Checkpoint& c) {
 }
 
 template <int D>
-void load_particles(const Checkpoint& c, ParticleSet<D>& ps) {
+void load_particles(const Checkpoint& c, ParticleSet<D>& ps, Fields which) {
   const auto n = static_cast<std::size_t>(c.integer("particle/count"));
   const auto sized = [&](std::size_t got, std::size_t want, const std::string& name) {
     if (got != want)
@@ -268,17 +276,20 @@ void load_particles(const Checkpoint& c, ParticleSet<D>& ps) {
   };
   ps.resize(n);
   for (auto& f : ps.scalars()) {
+    if (!selected(f, which)) continue;
     const auto& v = c.real_block("particle/" + f.name);
     sized(v.size(), n, f.name);
     f.data = v;
   }
   for (auto& f : ps.vectors()) {
+    if (!selected(f, which)) continue;
     const auto& v = c.real_block("particle/" + f.name);
     sized(v.size(), n * D, f.name);
     for (std::size_t i = 0; i < n; ++i)
       for (int k = 0; k < D; ++k) f.data[i][k] = v[i * D + static_cast<std::size_t>(k)];
   }
   for (auto& f : ps.ints()) {
+    if (!selected(f, which)) continue;
     const auto it = c.ints.find("particle/" + f.name);
     if (it == c.ints.end())
       throw CheckpointError(
@@ -292,9 +303,9 @@ template void write_checkpoint(const std::filesystem::path&, const Checkpoint&,
                                const ParticleSet<2>&);
 template void write_checkpoint(const std::filesystem::path&, const Checkpoint&,
                                const ParticleSet<3>&);
-template void store_particles(const ParticleSet<2>&, Checkpoint&);
-template void store_particles(const ParticleSet<3>&, Checkpoint&);
-template void load_particles(const Checkpoint&, ParticleSet<2>&);
-template void load_particles(const Checkpoint&, ParticleSet<3>&);
+template void store_particles(const ParticleSet<2>&, Checkpoint&, Fields);
+template void store_particles(const ParticleSet<3>&, Checkpoint&, Fields);
+template void load_particles(const Checkpoint&, ParticleSet<2>&, Fields);
+template void load_particles(const Checkpoint&, ParticleSet<3>&, Fields);
 
 }  // namespace granmps

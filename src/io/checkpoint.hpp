@@ -44,12 +44,17 @@ void write_checkpoint(const std::filesystem::path& file, const Checkpoint& c,
 // Throws CheckpointError naming the file and what is wrong with it.
 Checkpoint read_checkpoint(const std::filesystem::path& file);
 
-// Every registered particle field goes in as "particle/<name>", vectors as D values per particle.
+// Which particle fields a copy holds: all of them (checkpoints), or those of Lifetime::state (the
+// backup from which a failed step is retried; the others are recomputed before they are read).
+enum class Fields { all, state };
+// Every registered particle field (of `which`) goes in as "particle/<name>", vectors as D values
+// per particle.
 template <int D>
-void store_particles(const ParticleSet<D>& ps, Checkpoint& c);
-// Resizes ps to the checkpoint's particle count and fills every registered field; a field that the
-// checkpoint lacks, or holds with another size, is a CheckpointError.
+void store_particles(const ParticleSet<D>& ps, Checkpoint& c, Fields which = Fields::all);
+// Resizes ps to the checkpoint's particle count and fills every registered field (of `which`; the
+// others keep their values, resized); a field that the checkpoint lacks, or holds with another
+// size, is a CheckpointError.
 template <int D>
-void load_particles(const Checkpoint& c, ParticleSet<D>& ps);
+void load_particles(const Checkpoint& c, ParticleSet<D>& ps, Fields which = Fields::all);
 
 }  // namespace granmps

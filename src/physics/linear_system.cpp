@@ -16,15 +16,29 @@
 
 namespace granmps {
 
+namespace {
+
+// Rows [lo, hi) of thread t of nt: equal shares of the stored entries (wall and surface rows are
+// short), fixed for a matrix and a thread count.
+std::pair<int, int> rows_of_thread(const int* outer, int n, int t, int nt) {
+  const auto first_row_at = [&](int share) {
+    const long target = static_cast<long>(outer[n]) * share / nt;
+    return static_cast<int>(std::lower_bound(outer, outer + n, target) - outer);
+  };
+  return {first_row_at(t), t + 1 == nt ? n : first_row_at(t + 1)};
+}
+
+}  // namespace
+
 // The coarse space of deflated CG: the columns of Z are the indicator vectors of groups of rows.
 struct Deflation {
   int groups = 0;
   int slots = 27;          // coupled groups per group at most: 3^D (adjacent cells)
   bool pending = false;    // groups set for the next prepare()
   std::vector<int> group;  // of each row
-  // A Z in CSR: row r's entries are (group h, the sum of A_rj over the rows j of group h).
-  std::vector<int> az_outer, az_group;
-  std::vector<double> az_val;
+  // A Z in CSR: row r's entries are (group h, the sum of A_rj over the rows j of group h), at
+  // az_outer[r] .. az_outer[r + 1] of the concatenated threads' parts (ThreadPart::az_*).
+  std::vector<int> az_outer;
   // E = Z^T A Z, factorised by Eigen as P E P^-1 = L L^T (L in CSC, its diagonal first in each
   // column), and solved by the CG's threads themselves, each into its own buffers.
   Eigen::SparseMatrix<double> E;
@@ -33,13 +47,33 @@ struct Deflation {
   const int* l_row = nullptr;
   const double* l_val = nullptr;
   const int* perm = nullptr;
-  // Per thread: its rows' entries of A Z, and its partial sums of E in `slots` (column, value)
-  // pairs per group (column -1: free).
+  // Per thread: the entries of A Z of its rows [first_row, end_row) (the CG's rows of the same
+  // thread: rows_of_thread), which start at az_outer[first_row] = base, and its partial sums of E
+  // in `slots` (column, value) pairs per group (column -1: free). A Z stays in the parts: one
+  // contiguous copy would cost 12 bytes an entry more at its peak (about 100 bytes a particle).
   struct ThreadPart {
+    int first_row = 0, end_row = 0, base = 0;
     std::vector<int> az_group, e_col;
     std::vector<double> az_val, e_val;
   };
   std::vector<ThreadPart> parts;
+  const ThreadPart& az_part_of_row(int r) const {
+    for (const auto& p : parts)
+      if (r >= p.first_row && r < p.end_row) return p;
+    return parts.front();  // a thread without rows never reads A Z
+  }
+  // Row r's entries of A Z: its groups, their values and how many; `mine` is tried first.
+  struct AzRow {
+    const int* group;
+    const double* val;
+    int count;
+  };
+  AzRow az_row(int r, const ThreadPart& mine) const {
+    const ThreadPart& p = r >= mine.first_row && r < mine.end_row ? mine : az_part_of_row(r);
+    const auto at = static_cast<std::size_t>(az_outer[static_cast<std::size_t>(r)] - p.base);
+    return {p.az_group.data() + at, p.az_val.data() + at,
+            az_outer[static_cast<std::size_t>(r) + 1] - az_outer[static_cast<std::size_t>(r)]};
+  }
   // Per thread: the partial sums of Z^T v in `copies` interleaved copies, then the coarse
   // solution and a work vector (groups K entries each).
   static constexpr int copies = 4;
@@ -71,17 +105,17 @@ struct Deflation {
     const double* val = A.valuePtr();
     const auto slot_len = static_cast<std::size_t>(groups) * static_cast<std::size_t>(slots);
     parts.resize(static_cast<std::size_t>(omp_get_max_threads()));
+    for (auto& p : parts) p.first_row = p.end_row = n;  // a thread that does not run
     az_outer.resize(static_cast<std::size_t>(n) + 1);
     az_outer[0] = 0;
-    std::vector<int> first_row(parts.size(), n);
     bool overflow = false;
 #pragma omp parallel reduction(|| : overflow)
     {
       const int t = omp_get_thread_num(), nt = omp_get_num_threads();
-      const int lo = static_cast<int>(static_cast<long>(n) * t / nt);
-      const int hi = static_cast<int>(static_cast<long>(n) * (t + 1) / nt);
-      first_row[static_cast<std::size_t>(t)] = lo;
+      const auto [lo, hi] = rows_of_thread(outer, n, t, nt);
       ThreadPart& tp = parts[static_cast<std::size_t>(t)];
+      tp.first_row = lo;
+      tp.end_row = hi;
       tp.az_group.clear();
       tp.az_val.clear();
       tp.e_col.assign(slot_len, -1);
@@ -124,18 +158,11 @@ struct Deflation {
           "deflation: a row or group couples to more groups than adjacent cells allow (cells "
           "narrower than the coupling radius)");
     for (int r = 0; r < n; ++r) az_outer[static_cast<std::size_t>(r) + 1] += az_outer[r];
-    az_group.resize(static_cast<std::size_t>(az_outer[static_cast<std::size_t>(n)]));
-    az_val.resize(az_group.size());
-    for (std::size_t t = 0; t < parts.size(); ++t) {
-      if (first_row[t] >= n) continue;
-      const auto at = static_cast<std::ptrdiff_t>(az_outer[static_cast<std::size_t>(first_row[t])]);
-      std::copy(parts[t].az_group.begin(), parts[t].az_group.end(), az_group.begin() + at);
-      std::copy(parts[t].az_val.begin(), parts[t].az_val.end(), az_val.begin() + at);
-    }
+    for (auto& p : parts) p.base = az_outer[static_cast<std::size_t>(p.first_row)];
     // E: the threads' slots added in thread order into thread 0's, then each column sorted.
     ThreadPart& e0 = parts[0];
     for (std::size_t t = 1; t < parts.size(); ++t) {
-      if (first_row[t] >= n) continue;  // a thread that did not run, or had no rows
+      if (parts[t].first_row >= parts[t].end_row) continue;  // did not run, or had no rows
       for (std::size_t k = 0; k < slot_len; ++k) {
         const int c = parts[t].e_col[k];
         if (c < 0) continue;
@@ -224,16 +251,6 @@ void ensure_mpi() {
       MPI_Finalize();
     }
   });
-}
-
-// Rows [lo, hi) of thread t of nt: equal shares of the stored entries (wall and surface rows are
-// short), fixed for a matrix and a thread count.
-std::pair<int, int> rows_of_thread(const int* outer, int n, int t, int nt) {
-  const auto first_row_at = [&](int share) {
-    const long target = static_cast<long>(outer[n]) * share / nt;
-    return static_cast<int>(std::lower_bound(outer, outer + n, target) - outer);
-  };
-  return {first_row_at(t), t + 1 == nt ? n : first_row_at(t + 1)};
 }
 
 // sum_k a[k] v[col[k]] over k0 <= k < k1 for K interleaved columns of v, in four interleaved
@@ -392,13 +409,13 @@ void pcg(const SparseMatrix& A, const double* inv_diag, Deflation* dfl, const do
       return coarse_part + static_cast<std::size_t>(i % Deflation::copies) * coarse_len;
     };
     // Adds row i's share of (A Z)^T v, for v_i = vi.
+    const Deflation::ThreadPart* my_az = dfl ? &dfl->az_part_of_row(lo) : nullptr;
     const auto add_az_transpose = [&](int i, const std::array<double, K>& vi) {
       double* part_i = part_of_row(i);
-      for (int e = dfl->az_outer[static_cast<std::size_t>(i)];
-           e < dfl->az_outer[static_cast<std::size_t>(i) + 1]; ++e) {
-        const auto h = static_cast<std::size_t>(dfl->az_group[static_cast<std::size_t>(e)]);
-        for (int c = 0; c < K; ++c)
-          part_i[h * K + c] += dfl->az_val[static_cast<std::size_t>(e)] * vi[c];
+      const auto az = dfl->az_row(i, *my_az);
+      for (int e = 0; e < az.count; ++e) {
+        const auto h = static_cast<std::size_t>(az.group[e]);
+        for (int c = 0; c < K; ++c) part_i[h * K + c] += az.val[e] * vi[c];
       }
     };
     // After a barrier: y = E^-1 (the threads' partials added in thread and copy order).
@@ -442,12 +459,10 @@ void pcg(const SparseMatrix& A, const double* inv_diag, Deflation* dfl, const do
       solve_coarse();
       for (int i = lo; i < hi; ++i) {
         std::array<double, K> azy{};
-        for (int e = dfl->az_outer[static_cast<std::size_t>(i)];
-             e < dfl->az_outer[static_cast<std::size_t>(i) + 1]; ++e)
+        const auto az = dfl->az_row(i, *my_az);
+        for (int e = 0; e < az.count; ++e)
           for (int c = 0; c < K; ++c)
-            azy[c] +=
-                dfl->az_val[static_cast<std::size_t>(e)] *
-                y[static_cast<std::size_t>(dfl->az_group[static_cast<std::size_t>(e)]) * K + c];
+            azy[c] += az.val[e] * y[static_cast<std::size_t>(az.group[e]) * K + c];
         for (int c = 0; c < K; ++c) {
           x[i * K + c] += y[static_cast<std::size_t>(group[i]) * K + c];
           r[i * K + c] -= azy[c];

@@ -348,7 +348,7 @@ nlohmann::json run(const CaseParams& params, const RunOptions& opt, const fs::pa
     // the domain, a Courant number above its limit) is taken again from the last good state with
     // half the dt, at most max_retries times.
     const auto backup0 = Clock::now();
-    store_particles(ps, before_step);
+    store_particles(ps, before_step, Fields::state);
     st.phase_seconds[phase_count + 1] += seconds_since(backup0);
     const double t_before = solver.time();
     for (int attempt = 0;; ++attempt) {
@@ -361,7 +361,7 @@ nlohmann::json run(const CaseParams& params, const RunOptions& opt, const fs::pa
           st.phase_seconds[static_cast<std::size_t>(ph)] += solver.last_stats().phase_seconds[ph];
         break;
       } catch (const StepFailure& e) {
-        load_particles(before_step, ps);
+        load_particles(before_step, ps, Fields::state);
         solver.set_time(t_before);
         if (attempt == info.max_retries) {
           failure = fmt::format(
@@ -416,8 +416,13 @@ nlohmann::json run(const CaseParams& params, const RunOptions& opt, const fs::pa
   }
   progress.finish();
   const int signal = stop_signal.load();
-  if (!failure.empty()) write_vtu(dir / "failed_state.vtu", ps, solver.time());
   save_checkpoint();  // the end, the signal, or the last good state before a failure
+  if (!failure.empty()) {
+    // The backup restored the state only: the number density, rheology and diagnostics are
+    // computed again at it, so that the frame shows them for the same particles.
+    solver.refresh_diagnostics();
+    write_vtu(dir / "failed_state.vtu", ps, solver.time());
+  }
   const double loop_seconds = st.loop_seconds + seconds_since(loop0);
   const double wall = st.wall_seconds + seconds_since(wall0);
 

@@ -49,7 +49,7 @@ Solver<D>::Solver(ParticleSet<D>& particles, SolverSettings<D> settings,
   k_laplacian_ = lattice_reference(D, s_.re_laplacian, s_.spacing);
   for (const char* name :
        {"number_density", "shear_rate", "I", "mu", "eta", "phi", "tau_xy", "p_plus"})
-    if (!ps_.has(name)) ps_.add_scalar(name);
+    if (!ps_.has(name)) ps_.add_scalar(name, Output::yes, Lifetime::step);
   if (!ps_.has("free_surface")) ps_.add_int("free_surface");
   dt_ = s_.dt_initial > 0.0 ? s_.dt_initial : stable_dt();
 }
