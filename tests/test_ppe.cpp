@@ -71,7 +71,7 @@ void assemble(Assembled& out, int n, double jitter, double alpha_rel, unsigned s
   for (int i = 0; i < rows; ++i) {
     const auto si = static_cast<std::size_t>(i);
     int* cols = out.system.columns(i);
-    double* vals = out.system.values(i);
+    const RowValues vals = out.system.values(i);
     // Neighbours are ascending (NeighborList guarantees it); the diagonal goes in its place.
     std::vector<std::pair<int, double>> entries;
     double diag = alpha;
@@ -84,8 +84,10 @@ void assemble(Assembled& out, int n, double jitter, double alpha_rel, unsigned s
     std::sort(entries.begin(), entries.end());
     for (std::size_t k = 0; k < entries.size(); ++k) {
       cols[k] = entries[k].first;
-      vals[k] = entries[k].second;
-      triplets.emplace_back(i, entries[k].first, entries[k].second);
+      vals.set(k, entries[k].second);
+      // the reference holds the stored (single-precision) values: the system that is solved
+      triplets.emplace_back(i, entries[k].first,
+                            static_cast<double>(static_cast<float>(entries[k].second)));
     }
   }
   out.reference.resize(rows, rows);
@@ -110,7 +112,7 @@ class Ppe : public ::testing::TestWithParam<double> {};  // parameter: jitter in
 TEST_P(Ppe, AssemblyMatchesTripletsAndIsSymmetric) {
   Assembled a;
   assemble(a, 40, GetParam(), 1e-3, 11u);
-  const Eigen::SparseMatrix<double> A = a.system.matrix();  // column-major copy
+  const Eigen::SparseMatrix<double> A = a.system.matrix_in_double();  // column-major copy
   EXPECT_EQ(A.nonZeros(), a.reference.nonZeros());
   // Same doubles stored through two paths: exactly equal.
   EXPECT_EQ((A - a.reference).norm(), 0.0);

@@ -243,6 +243,8 @@ BuiltCase<D> build_case_unchecked(const CaseParams& p, ParticleSet<D>& ps) {
   };
   s.preconditioner = preconditioner("numerics.preconditioner");
   s.viscosity_preconditioner = preconditioner("numerics.viscosity_preconditioner");
+  s.matrix_precision = p.string("numerics.matrix_precision") == "double" ? MatrixPrecision::double_
+                                                                         : MatrixPrecision::single;
   for (const auto& [key, cell] :
        {std::pair{"numerics.ppe_deflation_cell", &s.ppe_deflation_cell},
         std::pair{"numerics.viscosity_deflation_cell", &s.viscosity_deflation_cell}}) {

@@ -13,6 +13,7 @@
 #include <cstdlib>
 #include <numeric>
 #include <stdexcept>
+#include <type_traits>
 
 namespace granmps {
 
@@ -98,11 +99,12 @@ struct Deflation {
   }
 
   // A Z and E = Z^T A Z = Z^T (A Z) in one parallel pass over the rows, then E's factor.
-  void build(const SparseMatrix& A) {
+  template <typename T>
+  void build(const CsrMatrix<T>& A) {
     const int n = static_cast<int>(A.rows());
     const int* outer = A.outerIndexPtr();
     const int* col = A.innerIndexPtr();
-    const double* val = A.valuePtr();
+    const T* val = A.valuePtr();
     const auto slot_len = static_cast<std::size_t>(groups) * static_cast<std::size_t>(slots);
     parts.resize(static_cast<std::size_t>(omp_get_max_threads()));
     for (auto& p : parts) p.first_row = p.end_row = n;  // a thread that does not run
@@ -256,8 +258,8 @@ void ensure_mpi() {
 // sum_k a[k] v[col[k]] over k0 <= k < k1 for K interleaved columns of v, in four interleaved
 // parts: a row's multiply-adds then form four short dependency chains instead of one long one
 // (the triangular solves are a recurrence from row to row, and wait on each row's sum).
-template <int K>
-std::array<double, K> row_dot(const double* a, const int* col, int k0, int k1, const double* v) {
+template <int K, typename T>
+std::array<double, K> row_dot(const T* a, const int* col, int k0, int k1, const double* v) {
   std::array<std::array<double, K>, 4> part{};
   int k = k0;
   for (; k + 3 < k1; k += 4)
@@ -279,7 +281,8 @@ std::array<double, K> row_dot(const double* a, const int* col, int k0, int k1, c
 // and left so), and L_ij = (a_ij - sum_k L_ik L_jk) / L_jj takes the L_ik already final in w. A
 // pivot that is not positive (not met on the MPS matrices, which are M-matrices) falls back to the
 // diagonal of A. cursor (n ints) walks each row's upper part while L^T is filled in row order.
-void factor_block(const int* outer, const int* col, const double* val, int lo, int hi, int* first,
+template <typename T>
+void factor_block(const int* outer, const int* col, const T* val, int lo, int hi, int* first,
                   int* diag, int* last, int* cursor, double* L, double* w) {
   for (int i = lo; i < hi; ++i) {
     int kb = outer[i];
@@ -350,14 +353,14 @@ void apply_block_factor(const int* col, const int* first, const int* diag, const
 // p -= Z E^-1 (A Z)^T z, so that Z^T A p = 0 and the residuals stay orthogonal to Z. The coarse
 // vector's partial sums ride on the update loop's barrier; each thread then solves the small
 // coarse system itself, which costs no extra barrier in the iterations.
-template <int K, bool Ichol>
-void pcg(const SparseMatrix& A, const double* inv_diag, Deflation* dfl, const double* b, double* x,
+template <int K, bool Ichol, typename T>
+void pcg(const CsrMatrix<T>& A, const double* inv_diag, Deflation* dfl, const double* b, double* x,
          double tol, int max_iter, std::vector<double>& work, std::vector<int>& iwork,
          SolveStats* stats) {
   const int n = static_cast<int>(A.rows());
   const int* outer = A.outerIndexPtr();
   const int* col = A.innerIndexPtr();
-  const double* val = A.valuePtr();
+  const T* val = A.valuePtr();
   const int max_threads = omp_get_max_threads();
   // work: the residual, direction and product vectors, then two buffers of per-thread partials
   // (2 K each), used in turn, so that one barrier per reduction suffices; for IC also z, the
@@ -591,7 +594,8 @@ class AmgSolver {
   AmgSolver(const AmgSolver&) = delete;
   AmgSolver& operator=(const AmgSolver&) = delete;
 
-  void setup(const SparseMatrix& A) {
+  template <typename T>
+  void setup(const CsrMatrix<T>& A) {
     release();
     n_ = static_cast<int>(A.rows());
     if (n_ == 0) return;
@@ -604,7 +608,9 @@ class AmgSolver {
       sizes[static_cast<std::size_t>(r)] = A.outerIndexPtr()[r + 1] - A.outerIndexPtr()[r];
     HYPRE_IJMatrixSetRowSizes(A_, sizes.data());
     HYPRE_IJMatrixInitialize(A_);
-    HYPRE_IJMatrixSetValues(A_, n_, sizes.data(), rows_.data(), A.innerIndexPtr(), A.valuePtr());
+    // hypre takes double values: a copy for the call (AMG holds its own copy of A anyway)
+    const std::vector<double> values(A.valuePtr(), A.valuePtr() + A.nonZeros());
+    HYPRE_IJMatrixSetValues(A_, n_, sizes.data(), rows_.data(), A.innerIndexPtr(), values.data());
     HYPRE_IJMatrixAssemble(A_);
     HYPRE_IJMatrixGetObject(A_, reinterpret_cast<void**>(&parA_));
     for (HYPRE_IJVector* v : {&b_, &x_}) {
@@ -676,24 +682,50 @@ SpdSystem::SpdSystem() = default;
 SpdSystem::~SpdSystem() = default;
 
 void SpdSystem::set_row_sizes(const std::vector<int>& sizes) {
+  if (precision_ != stored_) {  // the matrix of the other precision is freed
+    As_ = CsrMatrix<float>();
+    Ad_ = CsrMatrix<double>();
+    stored_ = precision_;
+  }
   const int n = static_cast<int>(sizes.size());
   long nnz = 0;
   for (int s : sizes) nnz += s;
   // The entries are refilled by the caller, so a matrix that must grow is freed before the new
   // one is allocated (Eigen's growth copies, holding both: at 1e6 particles 350 bytes a particle),
   // with 5% to spare so that the slow growth of the neighbour counts does not reallocate each step.
-  if (nnz > A_.data().allocatedSize()) {
-    A_ = SparseMatrix();
-    A_.resize(n, n);
-    A_.reserve(nnz + nnz / 20);
-  } else {
-    A_.resize(n, n);
-  }
-  A_.makeCompressed();
-  A_.resizeNonZeros(nnz);
-  int* outer = A_.outerIndexPtr();
-  outer[0] = 0;
-  for (int r = 0; r < n; ++r) outer[r + 1] = outer[r] + sizes[static_cast<std::size_t>(r)];
+  const auto allocate = [&](auto& A) {
+    if (nnz > A.data().allocatedSize()) {
+      A = std::remove_reference_t<decltype(A)>();
+      A.resize(n, n);
+      A.reserve(nnz + nnz / 20);
+    } else {
+      A.resize(n, n);
+    }
+    A.makeCompressed();
+    A.resizeNonZeros(nnz);
+  };
+  if (single())
+    allocate(As_);
+  else
+    allocate(Ad_);
+  int* out = outer();
+  out[0] = 0;
+  for (int r = 0; r < n; ++r) out[r + 1] = out[r] + sizes[static_cast<std::size_t>(r)];
+}
+
+bool SpdSystem::finite(int r) const {
+  return with_matrix([&](const auto& A) {
+    const auto* val = A.valuePtr();
+    const int k0 = r < 0 ? 0 : outer()[r], k1 = r < 0 ? outer()[rows()] : outer()[r + 1];
+    bool ok = true;
+#pragma omp parallel for schedule(static) reduction(&& : ok) if (r < 0)
+    for (int k = k0; k < k1; ++k) ok = ok && std::isfinite(val[k]);
+    return ok;
+  });
+}
+
+CsrMatrix<double> SpdSystem::matrix_in_double() const {
+  return with_matrix([](const auto& A) { return CsrMatrix<double>(A.template cast<double>()); });
 }
 
 std::vector<int>& SpdSystem::coarse_group_of_row() {
@@ -706,7 +738,7 @@ void SpdSystem::set_coarse_groups(int groups, int dimension) {
     if (deflation_) deflation_->pending = false;
     return;
   }
-  if (!deflation_ || deflation_->group.size() != static_cast<std::size_t>(A_.rows()))
+  if (!deflation_ || deflation_->group.size() != static_cast<std::size_t>(rows()))
     throw std::invalid_argument("set_coarse_groups: one group per row of the matrix");
   deflation_->groups = groups;
   deflation_->slots = dimension == 3 ? 27 : dimension == 2 ? 9 : 3;
@@ -718,7 +750,7 @@ void SpdSystem::prepare(Preconditioner pc) {
   // the setup), else AMG above amg_threshold unknowns.
   const bool deflation_set = deflation_ && deflation_->pending;
   if (pc == Preconditioner::automatic)
-    pc = A_.rows() > amg_threshold && !deflation_set ? Preconditioner::amg : Preconditioner::jacobi;
+    pc = rows() > amg_threshold && !deflation_set ? Preconditioner::amg : Preconditioner::jacobi;
   prepared_ = pc;
   // The coarse space is built for this matrix (A Z and the factor of Z^T A Z) when the groups
   // were set for it, by the first solve that does not already start converged; hypre's AMG has
@@ -727,23 +759,25 @@ void SpdSystem::prepare(Preconditioner pc) {
   deflation_built_ = false;
   if (deflation_) deflation_->pending = false;
   if (pc == Preconditioner::jacobi) {
-    const int n = static_cast<int>(A_.rows());
-    inverse_diagonal_.resize(n);
-    const int* outer = A_.outerIndexPtr();
-    const int* col = A_.innerIndexPtr();
-    const double* val = A_.valuePtr();
+    with_matrix([&](const auto& A) {
+      const int n = static_cast<int>(A.rows());
+      inverse_diagonal_.resize(n);
+      const int* outer = A.outerIndexPtr();
+      const int* col = A.innerIndexPtr();
+      const auto* val = A.valuePtr();
 #pragma omp parallel for schedule(static)
-    for (int i = 0; i < n; ++i) {
-      double d = 0.0;
-      for (int k = outer[i]; k < outer[i + 1]; ++k)
-        if (col[k] == i) d = val[k];
-      inverse_diagonal_[i] = d != 0.0 ? 1.0 / d : 1.0;
-    }
+      for (int i = 0; i < n; ++i) {
+        double d = 0.0;
+        for (int k = outer[i]; k < outer[i + 1]; ++k)
+          if (col[k] == i) d = val[k];
+        inverse_diagonal_[i] = d != 0.0 ? 1.0 / d : 1.0;
+      }
+    });
   } else if (pc == Preconditioner::ichol) {
     // factorised inside the solve, block by block, by the thread that applies it
   } else {
     if (!amg_) amg_ = std::make_unique<AmgSolver>();
-    amg_->setup(A_);
+    with_matrix([&](const auto& A) { amg_->setup(A); });
   }
 }
 
@@ -753,26 +787,28 @@ Deflation* SpdSystem::deflation_for(const double* b, const double* x, double tol
   if (deflation_built_) return deflation_.get();
   // A warm start that already meets the tolerance in every column (the viscous prediction of
   // water, step after step) needs no coarse space, which costs about ten products to build.
-  const int n = static_cast<int>(A_.rows());
-  const int* outer = A_.outerIndexPtr();
-  const int* col = A_.innerIndexPtr();
-  const double* val = A_.valuePtr();
+  const int n = rows();
+  const int* outer = this->outer();
+  const int* col = inner();
   // Partial sums per thread, added in thread order: the same decision on every run.
   std::vector<std::array<double, 2 * K>> part(static_cast<std::size_t>(omp_get_max_threads()));
+  with_matrix([&](const auto& A) {
+    const auto* val = A.valuePtr();
 #pragma omp parallel
-  {
-    std::array<double, 2 * K> sums{};
+    {
+      std::array<double, 2 * K> sums{};
 #pragma omp for schedule(static)
-    for (int i = 0; i < n; ++i) {
-      const auto ax = row_dot<K>(val, col, outer[i], outer[i + 1], x);
-      for (int c = 0; c < K; ++c) {
-        const double r = b[i * K + c] - ax[c];
-        sums[c] += r * r;
-        sums[K + c] += b[i * K + c] * b[i * K + c];
+      for (int i = 0; i < n; ++i) {
+        const auto ax = row_dot<K>(val, col, outer[i], outer[i + 1], x);
+        for (int c = 0; c < K; ++c) {
+          const double r = b[i * K + c] - ax[c];
+          sums[c] += r * r;
+          sums[K + c] += b[i * K + c] * b[i * K + c];
+        }
       }
+      part[static_cast<std::size_t>(omp_get_thread_num())] = sums;
     }
-    part[static_cast<std::size_t>(omp_get_thread_num())] = sums;
-  }
+  });
   std::array<double, K> rr{}, bb{};
   for (const auto& sums : part)
     for (int c = 0; c < K; ++c) {
@@ -783,7 +819,7 @@ Deflation* SpdSystem::deflation_for(const double* b, const double* x, double tol
   for (int c = 0; c < K; ++c)
     converged = converged && bb[c] > 0.0 && rr[c] <= tolerance * tolerance * bb[c];
   if (converged) return nullptr;
-  deflation_->build(A_);
+  with_matrix([&](const auto& A) { deflation_->build(A); });
   deflation_built_ = true;
   return deflation_.get();
 }
@@ -791,17 +827,20 @@ Deflation* SpdSystem::deflation_for(const double* b, const double* x, double tol
 SolveStats SpdSystem::solve_prepared(const Eigen::VectorXd& b, Eigen::VectorXd& x, double tolerance,
                                      int max_iter) {
   SolveStats st;
-  if (A_.rows() == 0) return st;
+  if (rows() == 0) return st;
   if (b.norm() == 0.0) {
     x.setZero();
     return st;
   }
   if (prepared_ == Preconditioner::amg) return amg_->solve(b, x, tolerance, max_iter);
-  (prepared_ == Preconditioner::ichol
-       ? pcg<1, true>
-       : pcg<1, false>)(A_, inverse_diagonal_.data(),
-                        deflation_for<1>(b.data(), x.data(), tolerance), b.data(), x.data(),
-                        tolerance, max_iter, work_, iwork_, &st);
+  Deflation* dfl = deflation_for<1>(b.data(), x.data(), tolerance);
+  with_matrix([&](const auto& A) {
+    using T = typename std::decay_t<decltype(A)>::Scalar;
+    (prepared_ == Preconditioner::ichol ? pcg<1, true, T>
+                                        : pcg<1, false, T>)(A, inverse_diagonal_.data(), dfl,
+                                                            b.data(), x.data(), tolerance, max_iter,
+                                                            work_, iwork_, &st);
+  });
   return st;
 }
 
@@ -810,14 +849,17 @@ std::array<SolveStats, K> SpdSystem::solve_prepared_interleaved(const std::vecto
                                                                 std::vector<double>& x,
                                                                 double tolerance, int max_iter) {
   std::array<SolveStats, K> st{};
-  const auto n = static_cast<std::size_t>(A_.rows());
+  const auto n = static_cast<std::size_t>(rows());
   if (n == 0) return st;
   if (prepared_ != Preconditioner::amg) {
-    (prepared_ == Preconditioner::ichol
-         ? pcg<K, true>
-         : pcg<K, false>)(A_, inverse_diagonal_.data(),
-                          deflation_for<K>(b.data(), x.data(), tolerance), b.data(), x.data(),
-                          tolerance, max_iter, work_, iwork_, st.data());
+    Deflation* dfl = deflation_for<K>(b.data(), x.data(), tolerance);
+    with_matrix([&](const auto& A) {
+      using T = typename std::decay_t<decltype(A)>::Scalar;
+      (prepared_ == Preconditioner::ichol ? pcg<K, true, T>
+                                          : pcg<K, false, T>)(A, inverse_diagonal_.data(), dfl,
+                                                              b.data(), x.data(), tolerance,
+                                                              max_iter, work_, iwork_, st.data());
+    });
     return st;
   }
   // AMG takes one column at a time.

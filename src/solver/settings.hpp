@@ -17,6 +17,8 @@ enum class PpeSource { mixed, pnd };
 enum class Preconditioner { jacobi, ichol, amg, automatic };
 inline constexpr int amg_threshold = 40000;
 enum class WallFriction { no_slip, coulomb };
+// How the matrices of the linear solves store their entries (linear_system.hpp).
+enum class MatrixPrecision { single, double_ };
 
 // A wall group moves with a prescribed velocity between start and stop times (a lifted gate).
 template <int D>
@@ -69,6 +71,7 @@ struct SolverSettings {
   double ppe_deflation_cell = 1.6;        // in re_laplacian: cells of the PPE's deflation (0: off)
   double viscosity_deflation_cell = 1.6;  // the same for the implicit viscous solves
   Preconditioner viscosity_preconditioner = Preconditioner::jacobi;  // of the viscous solves
+  MatrixPrecision matrix_precision = MatrixPrecision::single;        // of both systems' entries
 
   WallFriction wall_friction = WallFriction::no_slip;
   double wall_friction_coefficient = 0.0;  // mu_w (Coulomb), on the group-0 walls

@@ -25,11 +25,11 @@ std::string where(const Vec<D>& x) {
 }
 
 // Puts the diagonal entry (stored last) at its place among the ascending off-diagonal columns.
-inline void place_diagonal(int* col, double* val, int count) {
+inline void place_diagonal(int* col, const RowValues& val, int count) {
   int k = count - 1;
   while (k > 0 && col[k - 1] > col[k]) {
     std::swap(col[k - 1], col[k]);
-    std::swap(val[k - 1], val[k]);
+    val.swap(k - 1, k);
     --k;
   }
 }
@@ -52,6 +52,7 @@ Solver<D>::Solver(ParticleSet<D>& particles, SolverSettings<D> settings,
     if (!ps_.has(name)) ps_.add_scalar(name, Output::yes, Lifetime::step);
   if (!ps_.has("free_surface")) ps_.add_int("free_surface");
   dt_ = s_.dt_initial > 0.0 ? s_.dt_initial : stable_dt();
+  system_.set_precision(s_.matrix_precision);
 }
 
 template <int D>
@@ -342,7 +343,7 @@ void Solver<D>::predict_velocity() {
     const int r = row_of_[i];
     if (r < 0) continue;
     int* col = system_.columns(r);
-    double* val = system_.values(r);
+    const RowValues val = system_.values(r);
     int k = 0;
     double diag = rho / dt_;
     Vec<D> rhs = (rho / dt_) * u[i] + rho * s_.gravity;
@@ -352,13 +353,13 @@ void Solver<D>::predict_velocity() {
                   diag += a;
                   if (row_of_[j] >= 0) {
                     col[k] = row_of_[j];
-                    val[k++] = -a;
+                    val.set(k++, -a);
                   } else {
                     rhs += a * u[j];
                   }
                 });
     col[k] = r;
-    val[k++] = diag;
+    val.set(k++, diag);
     place_diagonal(col, val, k);
     for (int a = 0; a < D; ++a) {
       b_visc_[static_cast<std::size_t>(r) * D + a] = rhs[a];
@@ -497,7 +498,7 @@ void Solver<D>::solve_pressure() {
       const int r = row_of_[i];
       if (r < 0) continue;
       int* col = system_.columns(r);
-      double* val = system_.values(r);
+      const RowValues val = system_.values(r);
       int k = 0;
       // -<lap p> + (alpha rho/dt^2) p = -source: symmetric positive definite.
       double diag = s_.source == PpeSource::mixed ? s_.compressibility * rho / (dt * dt) : 0.0;
@@ -514,13 +515,13 @@ void Solver<D>::solve_pressure() {
                     diag += coef * w;
                     if (in_system[j] == 1) {
                       col[k] = row_of_[j];
-                      val[k++] = -coef * w;
+                      val.set(k++, -coef * w);
                     } else {
                       grounded_[static_cast<std::size_t>(r)] = 1;
                     }
                   });
       col[k] = r;
-      val[k++] = diag;
+      val.set(k++, diag);
       place_diagonal(col, val, k);
       const double compression = (nd[i] - n0) / n0;
       double source;
@@ -544,7 +545,8 @@ void Solver<D>::solve_pressure() {
   // flood fill over the matrix's couplings and pin its particle of lowest number density to
   // p = 0, then assemble again (rare: a closed pocket of material).
   const auto pin_ungrounded_clusters = [&] {
-    const SparseMatrix& A = system_.matrix();
+    const int* outer = system_.outer();
+    const int* inner = system_.inner();
     const int rows = system_.rows();
     std::vector<int> particle_of(static_cast<std::size_t>(rows));
     for (std::size_t i = 0; i < n; ++i)
@@ -564,8 +566,8 @@ void Solver<D>::solve_pressure() {
         const auto i = static_cast<std::size_t>(particle_of[static_cast<std::size_t>(r)]);
         if (nd[i] < nd[lowest]) lowest = i;
         grounded = grounded || grounded_[static_cast<std::size_t>(r)];
-        for (int k = A.outerIndexPtr()[r]; k < A.outerIndexPtr()[r + 1]; ++k) {
-          const int c = A.innerIndexPtr()[k];
+        for (int k = outer[r]; k < outer[r + 1]; ++k) {
+          const int c = inner[k];
           if (!seen[static_cast<std::size_t>(c)]) {
             seen[static_cast<std::size_t>(c)] = 1;
             stack.push_back(c);
@@ -732,18 +734,15 @@ std::string Solver<D>::first_non_finite() const {
 template <int D>
 void Solver<D>::check_finite_system(const SpdSystem& system, const double* b, int per_row,
                                     const char* solve) const {
-  const SparseMatrix& A = system.matrix();
-  const bool matrix_finite =
-      Eigen::Map<const Eigen::VectorXd>(A.valuePtr(), A.nonZeros()).allFinite();
-  if (matrix_finite && Eigen::Map<const Eigen::VectorXd>(b, A.rows() * per_row).allFinite()) return;
+  const bool matrix_finite = system.finite();
+  if (matrix_finite && Eigen::Map<const Eigen::VectorXd>(b, system.rows() * per_row).allFinite())
+    return;
   // The particle of the first row with a NaN or Inf (coincident particles give an infinite
   // weight in the matrix; a NaN in the state reaches the right-hand side).
   const auto row_bad = [&](int r) {
     for (int c = 0; c < per_row; ++c)
       if (!std::isfinite(b[r * per_row + c])) return true;
-    for (int k = A.outerIndexPtr()[r]; k < A.outerIndexPtr()[r + 1]; ++k)
-      if (!std::isfinite(A.valuePtr()[k])) return true;
-    return false;
+    return !system.finite(r);
   };
   const auto& id = ps_.integer("id");
   std::size_t at = 0;
