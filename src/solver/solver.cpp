@@ -5,6 +5,7 @@
 #include <cmath>
 #include <limits>
 
+#include "physics/clusters.hpp"
 #include "physics/free_surface.hpp"
 
 namespace granmps {
@@ -541,47 +542,37 @@ void Solver<D>::solve_pressure() {
     }
   };
 
-  // A cluster of unknowns that touches no surface particle has a singular matrix: find each by a
-  // flood fill over the matrix's couplings and pin its particle of lowest number density to
-  // p = 0, then assemble again (rare: a closed pocket of material).
+  // A cluster of unknowns that touches no surface particle has a singular matrix: find each (the
+  // connected components of the matrix's graph) and pin its particle of lowest number density
+  // (the first such row) to p = 0, then assemble again (rare: a closed pocket of material).
   const auto pin_ungrounded_clusters = [&] {
-    const int* outer = system_.outer();
-    const int* inner = system_.inner();
     const int rows = system_.rows();
-    std::vector<int> particle_of(static_cast<std::size_t>(rows));
-    for (std::size_t i = 0; i < n; ++i)
-      if (row_of_[i] >= 0) particle_of[static_cast<std::size_t>(row_of_[i])] = static_cast<int>(i);
-    std::vector<char> seen(static_cast<std::size_t>(rows), 0);
-    std::vector<int> stack;
+    std::vector<int>& cluster = cluster_of_row_;
+    label_components(rows, system_.outer(), system_.inner(), cluster, cluster_work_);
+    // cluster_work_ now holds, per cluster (at its lowest row): 1 grounded, else 0 and then
+    // the particle to pin + 2.
+    std::vector<int>& mark = cluster_work_;
+    for (int r = 0; r < rows; ++r) mark[static_cast<std::size_t>(r)] = 0;
+    for (int r = 0; r < rows; ++r)
+      if (grounded_[static_cast<std::size_t>(r)]) mark[static_cast<std::size_t>(cluster[r])] = 1;
     int pinned = 0;
-    for (int s0 = 0; s0 < rows; ++s0) {
-      if (seen[static_cast<std::size_t>(s0)]) continue;
-      bool grounded = false;
-      std::size_t lowest = static_cast<std::size_t>(particle_of[static_cast<std::size_t>(s0)]);
-      stack.assign(1, s0);
-      seen[static_cast<std::size_t>(s0)] = 1;
-      while (!stack.empty()) {
-        const int r = stack.back();
-        stack.pop_back();
-        const auto i = static_cast<std::size_t>(particle_of[static_cast<std::size_t>(r)]);
-        if (nd[i] < nd[lowest]) lowest = i;
-        grounded = grounded || grounded_[static_cast<std::size_t>(r)];
-        for (int k = outer[r]; k < outer[r + 1]; ++k) {
-          const int c = inner[k];
-          if (!seen[static_cast<std::size_t>(c)]) {
-            seen[static_cast<std::size_t>(c)] = 1;
-            stack.push_back(c);
-          }
-        }
-      }
-      if (!grounded) {
-        in_system[lowest] = 0;
-        surface[lowest] = 1;
-        ++pinned;
-      }
+    for (std::size_t i = 0; i < n; ++i) {  // rows are numbered in particle order
+      const int r = row_of_[i];
+      if (r < 0) continue;
+      int& m = mark[static_cast<std::size_t>(cluster[static_cast<std::size_t>(r)])];
+      if (m == 1) continue;
+      if (m == 0) ++pinned;
+      if (m == 0 || nd[i] < nd[static_cast<std::size_t>(m - 2)]) m = static_cast<int>(i) + 2;
+    }
+    if (pinned == 0) return false;
+    for (int r = 0; r < rows; ++r) {
+      const int m = mark[static_cast<std::size_t>(r)];
+      if (cluster[static_cast<std::size_t>(r)] != r || m < 2) continue;
+      in_system[static_cast<std::size_t>(m - 2)] = 0;
+      surface[static_cast<std::size_t>(m - 2)] = 1;
     }
     stats_.pinned_clusters += pinned;
-    return pinned > 0;
+    return true;
   };
   assemble();
   if (pin_ungrounded_clusters()) assemble();

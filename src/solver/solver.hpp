@@ -152,6 +152,7 @@ class Solver {
   std::vector<int> row_of_, row_sizes_, unknown_state_;
   std::vector<int> coarse_cell_;  // deflation: the group of each cell of the grid, or -1
   std::vector<char> grounded_;    // PPE rows that touch a surface particle
+  std::vector<int> cluster_of_row_, cluster_work_;  // the PPE's clusters of coupled rows
   Eigen::VectorXd rhs_, sol_, source_;
   std::vector<double> b_visc_, x_visc_;  // viscous right-hand sides and solutions, interleaved
   std::vector<Vec<D>> u_star_, scratch_, u_div_;
