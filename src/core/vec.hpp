@@ -90,6 +90,12 @@ constexpr void add_outer(Mat<D>& M, const Vec<D>& a, const Vec<D>& b, double s) 
 }
 
 template <int D>
+constexpr void scale(Mat<D>& M, double s) {
+  for (int p = 0; p < D; ++p)
+    for (int q = 0; q < D; ++q) M.m[p][q] *= s;
+}
+
+template <int D>
 constexpr Mat<D> matmul(const Mat<D>& A, const Mat<D>& B) {
   Mat<D> C = Mat<D>::zero();
   for (int p = 0; p < D; ++p)

@@ -79,10 +79,12 @@ Vec<D> pressure_gradient(const Neighborhood<D>& nb, std::size_t i, const KernelR
     Mat<D> M = Mat<D>::zero();
     Vec<D> asym = Vec<D>::zero();
     nb.for_each(i, kr.re, keep, [&](std::size_t j, const Vec<D>& rij, double r2, double w) {
-      g += ((p[j] - p[i]) * w / r2) * rij;
-      asym += (w / r2) * rij;
-      add_outer(M, rij, rij, w / (r2 * kr.n0));
+      const double q = w / r2;  // one division a pair: the pass is bound by them
+      g += ((p[j] - p[i]) * q) * rij;
+      asym += q * rij;
+      add_outer(M, rij, rij, q);
     });
+    scale(M, 1.0 / kr.n0);
     const Mat<D> C = corrective_matrix(M);
     Vec<D> cg = Vec<D>::zero();
     for (int a = 0; a < D; ++a)
@@ -156,9 +158,11 @@ Mat<D> velocity_gradient(const Neighborhood<D>& nb, std::size_t i, const KernelR
   Mat<D> S = Mat<D>::zero(), M = Mat<D>::zero();
   nb.for_each(i, kr.re, keep, [&](std::size_t j, const Vec<D>& rij, double r2, double w) {
     const double factor = mirrored(j) ? 2.0 : 1.0;  // (2 u_j - u_i) - u_i = 2 (u_j - u_i)
-    add_outer(S, u[j] - u[i], rij, factor * w / r2);
-    if (corrected) add_outer(M, rij, rij, w / (r2 * kr.n0));
+    const double q = w / r2;                        // one division a pair
+    add_outer(S, u[j] - u[i], rij, factor * q);
+    if (corrected) add_outer(M, rij, rij, q);
   });
+  if (corrected) scale(M, 1.0 / kr.n0);
   if (!corrected) {
     for (int a = 0; a < D; ++a)
       for (int b = 0; b < D; ++b) S(a, b) *= double(D) / kr.n0;
