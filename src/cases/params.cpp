@@ -220,10 +220,11 @@ std::vector<KeySpec> make_keys() {
                   "numerics.ppe_deflation_cell; 0 turns it off, otherwise at least 1"));
   k.push_back(choice("numerics.viscosity_preconditioner", "jacobi", {"jacobi", "ichol", "amg"},
                      "preconditioner of the implicit viscous solves"));
-  k.push_back(choice("numerics.matrix_precision", "single", {"single", "double"},
-                     "how the PPE and viscous matrices store their entries (vectors and sums are "
-                     "double either way): single is 11% faster at 1e5 particles and 120 bytes a "
-                     "particle smaller; double keeps a symmetric collapse mirror-symmetric"));
+  k.push_back(
+      choice("numerics.matrix_precision", "single", {"single", "double"},
+             "how the PPE and viscous matrices store their entries (vectors and sums are "
+             "double either way): single was about 10% faster at 1e5 particles and 114 bytes "
+             "a particle smaller at 1e6; double keeps a symmetric collapse mirror-symmetric"));
   k.push_back(num("numerics.courant_limit", "", 1.0, 0.0, 10.0,
                   "a step whose u_max dt / l0 exceeds this fails (and is retried)", true));
   k.push_back(integer("numerics.max_retries", 4, 0, 20,

@@ -14,7 +14,7 @@ namespace granmps {
 // The matrices' entries are stored in single or double precision (MatrixPrecision); the vectors,
 // the preconditioners and every sum are double. Single precision stores an entry in 8 bytes
 // instead of 12, which the assembly writes and every product of the CG reads: the 1e5-particle
-// dam break runs 11% faster (docs/method.md). Rounding perturbs the MPS weights by 6e-8 of
+// dam break runs about 10% faster (docs/method.md). Rounding perturbs the MPS weights by 6e-8 of
 // themselves, far below the solve's tolerance (1e-6); what the CG solves is the stored matrix.
 // But the rounding is not mirror-exact: two weights that differ in their last double bit round
 // to floats 6e-8 apart, now and then, and a symmetric collapse, whose symmetric state is
