@@ -273,6 +273,43 @@ TEST(NeighborList, SortsWhenDisorderedAndListsDoNotDependOnThreads) {
   EXPECT_EQ(one, lists_with(3));
 }
 
+// The loops' blocks (NeighborList::block): consecutive, covering every particle once, and each
+// within one list of an equal share of the entries (a block ends at the first particle whose
+// list starts at or beyond its share), on particles whose density varies fourfold across the
+// box, so that equal particle counts would not be equal shares.
+TEST(NeighborList, BlocksCoverEveryParticleWithEqualShares) {
+  std::mt19937 rng(20261217u);
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  Box<2> box;
+  box.hi = Vec<2>{{1.0, 1.0}};
+  ParticleSet<2> ps;
+  for (int i = 0; i < 3000; ++i) {
+    const double y = unit(rng);
+    if (unit(rng) < 0.25 + 0.75 * y) ps.add(Vec<2>{{unit(rng), y}}, Kind::fluid);
+  }
+  NeighborList<2> list;
+  list.build(ps, box, 0.05);
+  std::size_t max_count = 0;
+  for (std::size_t i = 0; i < list.size(); ++i) max_count = std::max(max_count, list.count(i));
+  for (const int blocks : {1, 2, 3, 7}) {
+    std::size_t next = 0;
+    for (int b = 0; b < blocks; ++b) {
+      std::size_t entries = 0;
+      for (const std::size_t i : list.block(b, blocks)) {
+        EXPECT_EQ(i, next);
+        ++next;
+        entries += list.count(i);
+      }
+      const double share = static_cast<double>(list.pairs()) / blocks;
+      EXPECT_NEAR(static_cast<double>(entries), share, static_cast<double>(max_count) + 1.0)
+          << "block " << b << " of " << blocks;
+    }
+    EXPECT_EQ(next, list.size()) << blocks << " blocks";
+  }
+  NeighborList<2> empty;
+  EXPECT_TRUE(empty.block(0, 2).empty());
+}
+
 TEST(NeighborList, InvalidInputsThrow) {
   ParticleSet<2> ps;
   ps.add(Vec<2>{{0.5, 0.5}}, Kind::fluid);

@@ -1,9 +1,11 @@
 // Cell list built by counting sort, and CSR neighbour lists for one radius (the largest one any
 // operator uses). Built once per step; every operator filters the same list by its own radius.
 #pragma once
+#include <algorithm>
 #include <array>
 #include <cstdint>
 #include <memory>
+#include <ranges>
 #include <vector>
 
 #include "core/particles.hpp"
@@ -20,7 +22,9 @@ struct Box {
   std::array<bool, D> periodic{};
 
   // Displacement from a to b with the minimum-image convention along periodic axes.
-  Vec<D> displacement(const Vec<D>& a, const Vec<D>& b) const {
+  // Inlined by force: it sits in every neighbour loop, and GCC stopped inlining it into the
+  // corrected pressure gradient when the loops changed shape (4x slower, 2026-12-17).
+  [[gnu::always_inline]] Vec<D> displacement(const Vec<D>& a, const Vec<D>& b) const {
     Vec<D> d = b - a;
     for (int k = 0; k < D; ++k) {
       if (!periodic[k]) continue;
@@ -71,6 +75,21 @@ class NeighborList {
   const std::int32_t* end(std::size_t i) const { return row_begin_[i] + count(i); }
   std::size_t count(std::size_t i) const { return offsets_[i + 1] - offsets_[i]; }
   std::size_t pairs() const { return offsets_.empty() ? 0 : offsets_.back(); }
+  // Block b of `blocks` of the particles: equal shares of the lists' entries, which is how the
+  // work of a loop over the neighbours divides (full lists in the bulk and along walls, short
+  // ones at the free surface and in spray: equal particle counts left one thread waiting on the
+  // other, 2026-12-17). Loops run `#pragma omp parallel for schedule(static, 1)` over the blocks.
+  auto block(int b, int blocks) const {
+    const auto first_of = [&](int k) {
+      if (offsets_.empty()) return std::size_t{0};
+      if (k >= blocks) return size();
+      const std::size_t target =
+          pairs() * static_cast<std::size_t>(k) / static_cast<std::size_t>(blocks);
+      return static_cast<std::size_t>(
+          std::lower_bound(offsets_.begin(), offsets_.end() - 1, target) - offsets_.begin());
+    };
+    return std::views::iota(first_of(b), first_of(b + 1));
+  }
   double radius() const { return radius_; }
   const Box<D>& box() const { return box_; }
   std::size_t memory_bytes() const;

@@ -1,5 +1,6 @@
 // Free-surface detection (METHOD.md section 3, step 5).
 #pragma once
+#include <omp.h>
 #include <vector>
 
 #include "core/particles.hpp"
@@ -16,18 +17,19 @@ template <int D>
 int mark_free_surface(const Neighborhood<D>& nb, const std::vector<std::int32_t>& kind,
                       const KernelRadius& kr, double beta, double count_ratio,
                       std::vector<double>& number_density, std::vector<std::int32_t>& surface) {
-  const std::size_t n = kind.size();
   const double count_limit = count_ratio * kr.lattice_neighbors;
   int total = 0;
-#pragma omp parallel for schedule(static) reduction(+ : total)
-  for (std::size_t i = 0; i < n; ++i) {
-    int count = 0;
-    number_density[i] = number_density_at(nb, i, kr.re, count);
-    const bool flagged =
-        !is_dummy(kind[i]) && number_density[i] < beta * kr.n0 && count < count_limit;
-    surface[i] = flagged ? 1 : 0;
-    total += flagged ? 1 : 0;
-  }
+  const int blocks = omp_get_max_threads();
+#pragma omp parallel for schedule(static, 1) reduction(+ : total)
+  for (int b = 0; b < blocks; ++b)
+    for (const std::size_t i : nb.list.block(b, blocks)) {
+      int count = 0;
+      number_density[i] = number_density_at(nb, i, kr.re, count);
+      const bool flagged =
+          !is_dummy(kind[i]) && number_density[i] < beta * kr.n0 && count < count_limit;
+      surface[i] = flagged ? 1 : 0;
+      total += flagged ? 1 : 0;
+    }
   return total;
 }
 

@@ -1,5 +1,7 @@
 #include "solver/solver.hpp"
 
+#include <omp.h>
+
 #include <fmt/format.h>
 #include <algorithm>
 #include <cmath>
@@ -114,6 +116,7 @@ void Solver<D>::refresh_diagnostics() {
 
 template <int D>
 void Solver<D>::build_neighbors() {
+  blocks_ = omp_get_max_threads();
   const double rmax = std::max({s_.re_density, s_.re_gradient, s_.re_laplacian});
   neighbors_.build(ps_, s_.domain, (rmax + s_.neighbor_skin) * s_.spacing,
                    NeighborList<D>::Sort::when_disordered);
@@ -181,42 +184,44 @@ void Solver<D>::update_rheology() {
 
   // Smoothed, non-negative rheology pressure p+ = sum p+_j w / sum w over the neighbours, so that
   // the PPE's particle noise does not drive the viscosity.
-#pragma omp parallel for schedule(static)
-  for (std::size_t i = 0; i < n; ++i) {
-    if (!is_fluid(kind[i])) {
-      p_plus[i] = std::max(p[i], 0.0);
-      continue;
+#pragma omp parallel for schedule(static, 1)
+  for (int b = 0; b < blocks_; ++b)
+    for (const std::size_t i : neighbors_.block(b, blocks_)) {
+      if (!is_fluid(kind[i])) {
+        p_plus[i] = std::max(p[i], 0.0);
+        continue;
+      }
+      double sw = 0.0, swp = 0.0;
+      nb.for_each(i, k_gradient_.re, pressure_carrier,
+                  [&](std::size_t j, const Vec<D>&, double, double w) {
+                    sw += w;
+                    swp += w * smoothing_pressure(j);
+                  });
+      p_plus[i] = sw > 0.0 ? swp / sw : smoothing_pressure(i);
     }
-    double sw = 0.0, swp = 0.0;
-    nb.for_each(i, k_gradient_.re, pressure_carrier,
-                [&](std::size_t j, const Vec<D>&, double, double w) {
-                  sw += w;
-                  swp += w * smoothing_pressure(j);
-                });
-    p_plus[i] = sw > 0.0 ? swp / sw : smoothing_pressure(i);
-  }
 
   // |gamma| sees the walls as the viscous term does (predict_velocity): mirrored, except the base
   // under Coulomb friction, where the material may slip.
   const auto slips = coulomb_base();
   const auto no_slip_wall = [&](std::size_t j) { return !is_fluid(kind[j]) && !slips(j); };
-#pragma omp parallel for schedule(static)
-  for (std::size_t i = 0; i < n; ++i) {
-    if (!is_fluid(kind[i])) {
-      shear_rate[i] = eta[i] = I[i] = mu[i] = phi[i] = tau_xy[i] = 0.0;
-      continue;
+#pragma omp parallel for schedule(static, 1)
+  for (int b = 0; b < blocks_; ++b)
+    for (const std::size_t i : neighbors_.block(b, blocks_)) {
+      if (!is_fluid(kind[i])) {
+        shear_rate[i] = eta[i] = I[i] = mu[i] = phi[i] = tau_xy[i] = 0.0;
+        continue;
+      }
+      const Mat<D> G = velocity_gradient(nb, i, k_gradient_, u, s_.corrected_velocity_gradient,
+                                         all_neighbors, no_slip_wall);
+      const double rate = granmps::shear_rate(G);
+      const RheologyState st = rheology_->evaluate(rate, p_plus[i]);
+      shear_rate[i] = rate;
+      eta[i] = st.eta;
+      I[i] = st.I;
+      mu[i] = st.mu;
+      phi[i] = st.phi;
+      tau_xy[i] = st.eta * (G(0, 1) + G(1, 0));
     }
-    const Mat<D> G = velocity_gradient(nb, i, k_gradient_, u, s_.corrected_velocity_gradient,
-                                       all_neighbors, no_slip_wall);
-    const double rate = granmps::shear_rate(G);
-    const RheologyState st = rheology_->evaluate(rate, p_plus[i]);
-    shear_rate[i] = rate;
-    eta[i] = st.eta;
-    I[i] = st.I;
-    mu[i] = st.mu;
-    phi[i] = st.phi;
-    tau_xy[i] = st.eta * (G(0, 1) + G(1, 0));
-  }
 }
 
 // Numbers the particles that are unknowns of a system (row_of_) and sizes its rows: the diagonal
@@ -230,16 +235,37 @@ int Solver<D>::number_rows(const Neighborhood<D>& nb, IsUnknown&& is_unknown, Sp
   for (std::size_t i = 0; i < n; ++i)
     if (is_unknown(i)) row_of_[i] = rows++;
   row_sizes_.assign(static_cast<std::size_t>(rows), 0);
-#pragma omp parallel for schedule(static)
-  for (std::size_t i = 0; i < n; ++i) {
-    if (row_of_[i] < 0) continue;
-    int c = 1;
-    nb.for_each(i, k_laplacian_.re, is_unknown,
-                [&](std::size_t, const Vec<D>&, double, double) { ++c; });
-    row_sizes_[static_cast<std::size_t>(row_of_[i])] = c;
-  }
+#pragma omp parallel for schedule(static, 1)
+  for (int b = 0; b < blocks_; ++b)
+    for (const std::size_t i : neighbors_.block(b, blocks_)) {
+      if (row_of_[i] < 0) continue;
+      int c = 1;
+      nb.for_each(i, k_laplacian_.re, is_unknown,
+                  [&](std::size_t, const Vec<D>&, double, double) { ++c; });
+      row_sizes_[static_cast<std::size_t>(row_of_[i])] = c;
+    }
   system.set_row_sizes(row_sizes_);
   return rows;
+}
+
+template <int D>
+template <typename Row>
+void Solver<D>::fill_rows(Row&& row) {
+#pragma omp parallel for schedule(static, 1)
+  for (int b = 0; b < blocks_; ++b)
+    for (const std::size_t i : neighbors_.block(b, blocks_)) {
+      const int r = row_of_[i];
+      if (r < 0) continue;
+      int* col = system_.columns(r);
+      const RowValues val = system_.values(r);
+      int k = 0;
+      const auto add = [&](int c, double v) {
+        col[k] = c;
+        val.set(k++, v);
+      };
+      add(r, row(i, r, add));
+      place_diagonal(col, val, k);
+    }
 }
 
 template <int D>
@@ -315,19 +341,20 @@ void Solver<D>::predict_velocity() {
   };
 
   if (s_.viscosity_scheme == ViscosityScheme::explicit_) {
-#pragma omp parallel for schedule(static)
-    for (std::size_t i = 0; i < n; ++i) {
-      if (!is_fluid(kind[i])) {
-        u_star_[i] = u[i];
-        continue;
+#pragma omp parallel for schedule(static, 1)
+    for (int b = 0; b < blocks_; ++b)
+      for (const std::size_t i : neighbors_.block(b, blocks_)) {
+        if (!is_fluid(kind[i])) {
+          u_star_[i] = u[i];
+          continue;
+        }
+        Vec<D> lap = Vec<D>::zero();
+        nb.for_each(i, k_laplacian_.re, all_neighbors,
+                    [&](std::size_t j, const Vec<D>& rij, double r2, double w) {
+                      lap += (pair_viscosity(i, j, rij, r2) * w) * (u[j] - u[i]);
+                    });
+        u_star_[i] = u[i] + dt_ * ((coef / rho) * lap + s_.gravity);
       }
-      Vec<D> lap = Vec<D>::zero();
-      nb.for_each(i, k_laplacian_.re, all_neighbors,
-                  [&](std::size_t j, const Vec<D>& rij, double r2, double w) {
-                    lap += (pair_viscosity(i, j, rij, r2) * w) * (u[j] - u[i]);
-                  });
-      u_star_[i] = u[i] + dt_ * ((coef / rho) * lap + s_.gravity);
-    }
     return;
   }
 
@@ -339,34 +366,24 @@ void Solver<D>::predict_velocity() {
   // solves them together, reading the shared matrix once per product for all components.
   b_visc_.resize(static_cast<std::size_t>(rows) * D);
   x_visc_.resize(static_cast<std::size_t>(rows) * D);
-#pragma omp parallel for schedule(static)
-  for (std::size_t i = 0; i < n; ++i) {
-    const int r = row_of_[i];
-    if (r < 0) continue;
-    int* col = system_.columns(r);
-    const RowValues val = system_.values(r);
-    int k = 0;
+  fill_rows([&](std::size_t i, int r, const auto& add) {
     double diag = rho / dt_;
     Vec<D> rhs = (rho / dt_) * u[i] + rho * s_.gravity;
     nb.for_each(i, k_laplacian_.re, all_neighbors,
                 [&](std::size_t j, const Vec<D>& rij, double r2, double w) {
                   const double a = coef * pair_viscosity(i, j, rij, r2) * w;
                   diag += a;
-                  if (row_of_[j] >= 0) {
-                    col[k] = row_of_[j];
-                    val.set(k++, -a);
-                  } else {
+                  if (row_of_[j] >= 0)
+                    add(row_of_[j], -a);
+                  else
                     rhs += a * u[j];
-                  }
                 });
-    col[k] = r;
-    val.set(k++, diag);
-    place_diagonal(col, val, k);
     for (int a = 0; a < D; ++a) {
       b_visc_[static_cast<std::size_t>(r) * D + a] = rhs[a];
       x_visc_[static_cast<std::size_t>(r) * D + a] = u[i][a];  // warm start: u^n
     }
-  }
+    return diag;
+  });
   check_finite_system(system_, b_visc_.data(), D, "viscosity solve");
   deflate_by_cells(s_.viscosity_deflation_cell);
   system_.prepare(s_.viscosity_preconditioner);
@@ -416,20 +433,21 @@ void Solver<D>::collide() {
   const double e = s_.restitution;
   scratch_.assign(u_star_.begin(), u_star_.end());
   int hits = 0;
-#pragma omp parallel for schedule(static) reduction(+ : hits)
-  for (std::size_t i = 0; i < n; ++i) {
-    if (!is_fluid(kind[i])) continue;
-    Vec<D> du = Vec<D>::zero();
-    nb.for_each(i, s_.collision_distance * s_.spacing, all_neighbors,
-                [&](std::size_t j, const Vec<D>& rij, double r2, double) {
-                  const double approach = dot(scratch_[i] - scratch_[j], rij) / std::sqrt(r2);
-                  if (approach <= 0.0) return;
-                  const double share = is_fluid(kind[j]) ? 0.5 : 1.0;
-                  du -= (share * (1.0 + e) * approach / std::sqrt(r2)) * rij;
-                  ++hits;
-                });
-    u_star_[i] = scratch_[i] + du;
-  }
+#pragma omp parallel for schedule(static, 1) reduction(+ : hits)
+  for (int b = 0; b < blocks_; ++b)
+    for (const std::size_t i : neighbors_.block(b, blocks_)) {
+      if (!is_fluid(kind[i])) continue;
+      Vec<D> du = Vec<D>::zero();
+      nb.for_each(i, s_.collision_distance * s_.spacing, all_neighbors,
+                  [&](std::size_t j, const Vec<D>& rij, double r2, double) {
+                    const double approach = dot(scratch_[i] - scratch_[j], rij) / std::sqrt(r2);
+                    if (approach <= 0.0) return;
+                    const double share = is_fluid(kind[j]) ? 0.5 : 1.0;
+                    du -= (share * (1.0 + e) * approach / std::sqrt(r2)) * rij;
+                    ++hits;
+                  });
+      u_star_[i] = scratch_[i] + du;
+    }
 #pragma omp parallel for schedule(static)
   for (std::size_t i = 0; i < n; ++i) {
     if (!is_fluid(kind[i])) continue;
@@ -494,18 +512,13 @@ void Solver<D>::solve_pressure() {
     grounded_.assign(static_cast<std::size_t>(rows), 0);
     sol_.resize(rows);
     const double n0 = k_density_.n0;
-#pragma omp parallel for schedule(static)
-    for (std::size_t i = 0; i < n; ++i) {
-      const int r = row_of_[i];
-      if (r < 0) continue;
-      int* col = system_.columns(r);
-      const RowValues val = system_.values(r);
-      int k = 0;
+    fill_rows([&](std::size_t i, int r, const auto& add) {
       // -<lap p> + (alpha rho/dt^2) p = -source: symmetric positive definite.
       double diag = s_.source == PpeSource::mixed ? s_.compressibility * rho / (dt * dt) : 0.0;
       // Neighbours outside the system (dummy and idle wall particles) take the hydrostatic
-      // extrapolation p_i + rho g . r_ij: the wall condition dp/dn = rho g . n, for walls at rest.
-      // The rest of the wall condition, rho/dt (u - u_wall) . n, comes from the divergence below.
+      // extrapolation p_i + rho g . r_ij: the wall condition dp/dn = rho g . n, for walls at
+      // rest. The rest of the wall condition, rho/dt (u - u_wall) . n, comes from the divergence
+      // below.
       double boundary = 0.0;
       nb.for_each(i, k_laplacian_.re, all_neighbors,
                   [&](std::size_t j, const Vec<D>& rij, double, double w) {
@@ -515,15 +528,11 @@ void Solver<D>::solve_pressure() {
                     }
                     diag += coef * w;
                     if (in_system[j] == 1) {
-                      col[k] = row_of_[j];
-                      val.set(k++, -coef * w);
+                      add(row_of_[j], -coef * w);
                     } else {
                       grounded_[static_cast<std::size_t>(r)] = 1;
                     }
                   });
-      col[k] = r;
-      val.set(k++, diag);
-      place_diagonal(col, val, k);
       const double compression = (nd[i] - n0) / n0;
       double source;
       if (s_.source == PpeSource::mixed) {
@@ -539,7 +548,8 @@ void Solver<D>::solve_pressure() {
       rhs_[r] = boundary - source +
                 (s_.source == PpeSource::mixed ? s_.compressibility * rho / (dt * dt) * p[i] : 0.0);
       sol_[r] = p[i];  // warm start from the last pressure
-    }
+      return diag;
+    });
   };
 
   // A cluster of unknowns that touches no surface particle has a singular matrix: find each (the
@@ -619,21 +629,23 @@ void Solver<D>::correct() {
   const auto pressure_carrier = this->pressure_carrier();
   pmin_.resize(n);
   if (s_.gradient_form != GradientForm::corrected) {  // corrected: its own residual minimum
-#pragma omp parallel for schedule(static)
-    for (std::size_t i = 0; i < n; ++i)
-      pmin_[i] = is_dummy(kind[i])
-                     ? 0.0
-                     : neighborhood_minimum(nb, i, k_gradient_.re, p, pressure_carrier);
+#pragma omp parallel for schedule(static, 1)
+    for (int b = 0; b < blocks_; ++b)
+      for (const std::size_t i : neighbors_.block(b, blocks_))
+        pmin_[i] = is_dummy(kind[i])
+                       ? 0.0
+                       : neighborhood_minimum(nb, i, k_gradient_.re, p, pressure_carrier);
   }
   // Gradients first (at r*), then the moves, so that no particle sees a neighbour already moved.
   scratch_.resize(n);
-#pragma omp parallel for schedule(static)
-  for (std::size_t i = 0; i < n; ++i) {
-    if (!is_fluid(kind[i])) continue;
-    const Vec<D> g =
-        pressure_gradient(nb, i, k_gradient_, p, pmin_, s_.gradient_form, pressure_carrier);
-    scratch_[i] = u_star_[i] - (dt_ / s_.density) * g;
-  }
+#pragma omp parallel for schedule(static, 1)
+  for (int b = 0; b < blocks_; ++b)
+    for (const std::size_t i : neighbors_.block(b, blocks_)) {
+      if (!is_fluid(kind[i])) continue;
+      const Vec<D> g =
+          pressure_gradient(nb, i, k_gradient_, p, pmin_, s_.gradient_form, pressure_carrier);
+      scratch_[i] = u_star_[i] - (dt_ / s_.density) * g;
+    }
 #pragma omp parallel for schedule(static)
   for (std::size_t i = 0; i < n; ++i) {
     if (!is_fluid(kind[i])) continue;

@@ -122,6 +122,11 @@ class Solver {
   // The first non-finite value of any registered field of a fluid particle, as "velocity of
   // particle 12 at (x, y) m"; empty when every value is finite.
   std::string first_non_finite() const;
+  // Fills the rows of system_ in parallel over the neighbour list's blocks: for each particle i
+  // with a row r, diagonal = row(i, r, add), where add(column, value) appends an off-diagonal
+  // entry (in ascending column order); the diagonal then goes in its place.
+  template <typename Row>
+  void fill_rows(Row&& row);
   // Numbers the unknowns of a system and sizes its rows (diagonal and unknown neighbours).
   template <typename IsUnknown>
   int number_rows(const Neighborhood<D>& nb, IsUnknown&& is_unknown, SpdSystem& system);
@@ -157,6 +162,7 @@ class Solver {
   std::vector<double> b_visc_, x_visc_;  // viscous right-hand sides and solutions, interleaved
   std::vector<Vec<D>> u_star_, scratch_, u_div_;
   std::vector<double> pmin_;
+  int blocks_ = 1;  // the neighbour loops' blocks of particles (NeighborList::block): one a thread
   bool diagnostics_due_ = true;
 };
 
