@@ -559,27 +559,28 @@ void Solver<D>::solve_pressure() {
     const int rows = system_.rows();
     std::vector<int>& cluster = cluster_of_row_;
     label_components(rows, system_.outer(), system_.inner(), cluster, cluster_work_);
-    // cluster_work_ now holds, per cluster (at its lowest row): 1 grounded, else 0 and then
-    // the particle to pin + 2.
-    std::vector<int>& mark = cluster_work_;
-    for (int r = 0; r < rows; ++r) mark[static_cast<std::size_t>(r)] = 0;
+    // Per cluster, at its lowest row: grounded, not seen yet, or the particle to pin so far.
+    constexpr int grounded = -2, unseen = -1;
+    std::vector<int>& pin = cluster_work_;  // label_components is done with it
+    for (int r = 0; r < rows; ++r) pin[static_cast<std::size_t>(r)] = unseen;
     for (int r = 0; r < rows; ++r)
-      if (grounded_[static_cast<std::size_t>(r)]) mark[static_cast<std::size_t>(cluster[r])] = 1;
+      if (grounded_[static_cast<std::size_t>(r)])
+        pin[static_cast<std::size_t>(cluster[r])] = grounded;
     int pinned = 0;
     for (std::size_t i = 0; i < n; ++i) {  // rows are numbered in particle order
       const int r = row_of_[i];
       if (r < 0) continue;
-      int& m = mark[static_cast<std::size_t>(cluster[static_cast<std::size_t>(r)])];
-      if (m == 1) continue;
-      if (m == 0) ++pinned;
-      if (m == 0 || nd[i] < nd[static_cast<std::size_t>(m - 2)]) m = static_cast<int>(i) + 2;
+      int& p_i = pin[static_cast<std::size_t>(cluster[static_cast<std::size_t>(r)])];
+      if (p_i == grounded) continue;
+      if (p_i == unseen) ++pinned;
+      if (p_i == unseen || nd[i] < nd[static_cast<std::size_t>(p_i)]) p_i = static_cast<int>(i);
     }
     if (pinned == 0) return false;
     for (int r = 0; r < rows; ++r) {
-      const int m = mark[static_cast<std::size_t>(r)];
-      if (cluster[static_cast<std::size_t>(r)] != r || m < 2) continue;
-      in_system[static_cast<std::size_t>(m - 2)] = 0;
-      surface[static_cast<std::size_t>(m - 2)] = 1;
+      const int i = pin[static_cast<std::size_t>(r)];
+      if (cluster[static_cast<std::size_t>(r)] != r || i < 0) continue;
+      in_system[static_cast<std::size_t>(i)] = 0;
+      surface[static_cast<std::size_t>(i)] = 1;
     }
     stats_.pinned_clusters += pinned;
     return true;
