@@ -79,6 +79,11 @@ int main(int argc, char** argv) {
   bench->add_option("--threads", threads, "OpenMP threads (default: all)")
       ->check(CLI::PositiveNumber);
   bench->add_flag("--quick", quick, "small sizes and short times only");
+  int repeat = BenchOptions{}.repeat;
+  bench
+      ->add_option("--repeat", repeat,
+                   "runs of each short case; the record is the median, with the best (default 3)")
+      ->check(CLI::PositiveNumber);
 
   auto* render =
       app.add_subcommand("render", "draw PNG frames (and an MP4 where ffmpeg exists) of a run");
@@ -142,7 +147,7 @@ int main(int argc, char** argv) {
       run_case(parse_case(case_file, sets), opt);
       return exit_ok;
     }
-    if (*bench) return run_bench(BenchOptions{threads, quick, json_file});
+    if (*bench) return run_bench(BenchOptions{threads, quick, json_file, repeat});
     if (*render) return render_run(run_dir, field, quiet);
     if (*plot) return plot_run(run_dir);
     if (*sweep) return run_sweep(sweep_opt);

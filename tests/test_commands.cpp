@@ -1,6 +1,6 @@
 // The granmps command as a user meets it (issue 5): every command has --help, an existing run
 // directory is not overwritten without --force, and a sweep over the aspect ratio gives the
-// runout table and plot with the experimental laws.
+// runout table and plot with the experimental laws; the bench reports the median of its repeats.
 #include <gtest/gtest.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -8,6 +8,7 @@
 #include <fmt/format.h>
 
 #include "run_helpers.hpp"
+#include "solver/bench.hpp"
 
 namespace granmps {
 namespace {
@@ -89,6 +90,17 @@ TEST(Commands, SweepOverAspectRatioGivesTableAndPlot) {
   }
   EXPECT_GT(fs::file_size(dir / "sweep.png"), 10000u);
   fs::remove_all(dir);
+}
+
+// The bench reports the run of median time among repeats: one run slowed by the other tenants of
+// a shared machine (up to 40% on these, 2026-12-17) moves the figure by one place at most.
+TEST(Commands, BenchReportsTheMedianRun) {
+  EXPECT_EQ(median_run({7.0}), 0u);
+  EXPECT_EQ(median_run({3.0, 1.0, 2.0}), 2u);
+  EXPECT_EQ(median_run({2.0, 9.0, 2.1}), 2u);       // a disturbed run does not count
+  EXPECT_EQ(median_run({4.0, 1.0, 3.0, 2.0}), 3u);  // the lower median of an even count
+  EXPECT_EQ(median_run({5.0, 5.0, 5.0}), 1u);       // the middle of equal times, stably
+  EXPECT_THROW(median_run({}), std::invalid_argument);
 }
 
 }  // namespace

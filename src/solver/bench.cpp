@@ -4,10 +4,12 @@
 #include <omp.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <nlohmann/json.hpp>
 #include <stdexcept>
+#include <utility>
 
 #include "io/atomic_file.hpp"
 #include "io/process.hpp"
@@ -25,6 +27,7 @@ struct BenchRun {
   std::vector<std::string> sets;
   int threads = 0;
   std::string solver = "default";  // the PPE solver: the case's, or a variant of the sweep
+  int repeat = 1;                  // runs; the record is the median
 };
 
 // The PPE solvers that the size sweep compares: Jacobi CG deflated by the coarse cells (the
@@ -41,10 +44,8 @@ const std::vector<SolverVariant>& solver_variants() {
   return variants;
 }
 
-// Runs one case in a child `granmps run` and returns its record: the summary's speed figures, the
-// phase shares and the child's peak resident memory.
-nlohmann::json run_one(const BenchRun& b, const fs::path& dir) {
-  const fs::path out = dir / b.label;
+// Runs one case in a child `granmps run`: its summary and the child's peak resident memory.
+std::pair<nlohmann::json, double> run_child(const BenchRun& b, const fs::path& out) {
   std::vector<std::string> args = {
       self_executable(), "run", b.case_file.string(), "--out", out.string(), "--force", "--quiet"};
   if (b.threads > 0) {
@@ -59,7 +60,19 @@ nlohmann::json run_one(const BenchRun& b, const fs::path& dir) {
   if (run.status != 0)
     throw std::runtime_error(fmt::format("bench: the run {} failed (exit status {}); see {}",
                                          b.label, run.status, out.string()));
-  const nlohmann::json s = nlohmann::json::parse(read_file(out / "summary.json"));
+  nlohmann::json s = nlohmann::json::parse(read_file(out / "summary.json"));
+  fs::remove_all(out);
+  return {std::move(s), static_cast<double>(run.peak_memory_bytes)};
+}
+
+// Runs one case `b.repeat` times and returns its record: the speed figures and phase shares of
+// the run of median loop time, every run's loop time, the best, and the peak memory.
+nlohmann::json run_one(const BenchRun& b, const fs::path& dir) {
+  std::vector<std::pair<nlohmann::json, double>> runs;
+  for (int k = 0; k < b.repeat; ++k) runs.push_back(run_child(b, dir / b.label));
+  std::vector<double> loops;
+  for (const auto& run : runs) loops.push_back(run.first["loop_wall_seconds"].get<double>());
+  const nlohmann::json& s = runs[median_run(loops)].first;
   nlohmann::json r;
   r["case"] = b.label;
   r["case_file"] = b.case_file.string();
@@ -70,15 +83,22 @@ nlohmann::json run_one(const BenchRun& b, const fs::path& dir) {
         "ppe_iterations_per_step", "viscosity_iterations_per_step"})
     r[k] = s[k];
   const double loop = s["loop_wall_seconds"].get<double>();
+  const double best = *std::min_element(loops.begin(), loops.end());
+  r["runs"] = b.repeat;
+  r["loop_wall_seconds_runs"] = loops;
+  r["loop_wall_seconds_best"] = best;
+  r["particle_steps_per_second_best"] =
+      best > 0.0 ? s["particle_steps_per_second"].get<double>() * loop / best : 0.0;
   nlohmann::json shares;
   for (const auto& [phase, seconds] : s["phase_wall_seconds"].items())
     shares[phase] = loop > 0.0 ? seconds.get<double>() / loop : 0.0;
   r["phase_share_of_wall"] = shares;
   const double steps = std::max(1.0, s["steps"].get<double>());
   r["ppe_solve_seconds_per_step"] = s["phase_wall_seconds"]["ppe_solve"].get<double>() / steps;
-  r["peak_memory_bytes"] = run.peak_memory_bytes;
-  r["peak_memory_bytes_per_particle"] = run.peak_memory_bytes / s["particles"].get<double>();
-  fs::remove_all(out);
+  double memory = 0.0;
+  for (const auto& run : runs) memory = std::max(memory, run.second);
+  r["peak_memory_bytes"] = memory;
+  r["peak_memory_bytes_per_particle"] = memory / s["particles"].get<double>();
   return r;
 }
 
@@ -101,11 +121,12 @@ void print_row(const nlohmann::json& r) {
   const auto& sh = r["phase_share_of_wall"];
   const auto pct = [&](const char* k) { return 100.0 * sh.value(k, 0.0); };
   fmt::print(
-      "{:<22} {:>8} {:>9} {:>3} {:>6} {:>9.3g} {:>9.3g} {:>7.1f} {:>6.1f} {:>7.3g} {:>6.0f}  "
-      "{:>4.0f} {:>4.0f} {:>4.0f} {:>4.0f} {:>4.0f} {:>4.0f} {:>4.0f}\n",
+      "{:<22} {:>8} {:>9} {:>3} {:>6} {:>9.3g} {:>9.3g} {:>9.3g} {:>7.1f} {:>6.1f} {:>7.3g} "
+      "{:>6.0f}  {:>4.0f} {:>4.0f} {:>4.0f} {:>4.0f} {:>4.0f} {:>4.0f} {:>4.0f}\n",
       r["case"].get<std::string>(), r["solver"].get<std::string>(), r["particles"].get<long>(),
       r["threads"].get<int>(), r["steps"].get<double>(),
       r["particle_steps_per_second"].get<double>(),
+      r["particle_steps_per_second_best"].get<double>(),
       r["wall_seconds_per_simulated_second"].get<double>(),
       r["ppe_iterations_per_step"].get<double>(), r["viscosity_iterations_per_step"].get<double>(),
       r["loop_wall_seconds"].get<double>(), r["peak_memory_bytes_per_particle"].get<double>(),
@@ -115,6 +136,15 @@ void print_row(const nlohmann::json& r) {
 }
 
 }  // namespace
+
+std::size_t median_run(const std::vector<double>& seconds) {
+  if (seconds.empty()) throw std::invalid_argument("median_run: no runs");
+  std::vector<std::size_t> by_time(seconds.size());
+  for (std::size_t k = 0; k < by_time.size(); ++k) by_time[k] = k;
+  std::stable_sort(by_time.begin(), by_time.end(),
+                   [&](std::size_t a, std::size_t b) { return seconds[a] < seconds[b]; });
+  return by_time[(by_time.size() - 1) / 2];
+}
 
 int run_bench(const BenchOptions& opt) {
   const fs::path cases = fs::path(GRANMPS_SOURCE_DIR) / "cases" / "bench";
@@ -152,22 +182,23 @@ int run_bench(const BenchOptions& opt) {
   for (const auto& v : solver_variants())
     for (double n : sizes)
       runs.push_back({fmt::format("dambreak_N{:.0e}", n), dambreak,
-                      with(short_dambreak(n, n >= 1e6 ? 5 : 20), v), threads, v.name});
+                      with(short_dambreak(n, n >= 1e6 ? 5 : 20), v), threads, v.name,
+                      n >= 1e6 ? 1 : opt.repeat});
   // The thread speed-up at about 1e5 particles, with each solver (hypre's AMG runs on one
   // thread: Debian builds it without OpenMP).
   const double n_speedup = opt.quick ? 1e4 : 1e5;
   for (const auto& v : solver_variants())
     for (int t : {1, 2})
       runs.push_back({fmt::format("speedup_N{:.0e}_t{}", n_speedup, t), dambreak,
-                      with(short_dambreak(n_speedup, 20), v), t, v.name});
+                      with(short_dambreak(n_speedup, 20), v), t, v.name, opt.repeat});
 
   const fs::path dir = fs::temp_directory_path() / fmt::format("granmps_bench_{}", ::getpid());
   fs::create_directories(dir);
   fmt::print(
-      "{:<22} {:>8} {:>9} {:>3} {:>6} {:>9} {:>9} {:>7} {:>6} {:>7} {:>6}  {:>4} {:>4} {:>4} "
-      "{:>4} {:>4} {:>4} {:>4}\n",
-      "case", "solver", "particles", "thr", "steps", "p-steps/s", "wall/sim", "PPE it", "visc it",
-      "wall s", "B/part", "nb%", "rh%", "vis%", "asm%", "ppe%", "cor%", "out%");
+      "{:<22} {:>8} {:>9} {:>3} {:>6} {:>9} {:>9} {:>9} {:>7} {:>6} {:>7} {:>6}  {:>4} {:>4} "
+      "{:>4} {:>4} {:>4} {:>4} {:>4}\n",
+      "case", "solver", "particles", "thr", "steps", "p-steps/s", "best", "wall/sim", "PPE it",
+      "visc it", "wall s", "B/part", "nb%", "rh%", "vis%", "asm%", "ppe%", "cor%", "out%");
   nlohmann::json records = nlohmann::json::array();
   for (const auto& b : runs) {
     records.push_back(run_one(b, dir));
@@ -179,28 +210,36 @@ int run_bench(const BenchOptions& opt) {
   derived["speedup_particles"] = n_speedup;
   std::string speedups, exponents;
   for (const auto& v : solver_variants()) {
-    double t1 = 0, t2 = 0;
+    double t1 = 0, t2 = 0, best1 = 0, best2 = 0;
     std::vector<double> n, t;
     for (const auto& r : records) {
       if (r["solver"] != v.name) continue;
       const auto label = r["case"].get<std::string>();
-      if (label.rfind("speedup_", 0) == 0)
-        (r["threads"].get<int>() == 1 ? t1 : t2) = r["loop_wall_seconds"].get<double>();
+      if (label.rfind("speedup_", 0) == 0) {
+        const bool one = r["threads"].get<int>() == 1;
+        (one ? t1 : t2) = r["loop_wall_seconds"].get<double>();
+        (one ? best1 : best2) = r["loop_wall_seconds_best"].get<double>();
+      }
       if (label.rfind("dambreak_N", 0) == 0) {
         n.push_back(r["particles"].get<double>());
         t.push_back(r["ppe_solve_seconds_per_step"].get<double>());
       }
     }
     const double speedup = t2 > 0 ? t1 / t2 : 0.0, exponent = log_log_slope(n, t);
+    const double speedup_best = best2 > 0 ? best1 / best2 : 0.0;
     derived["speedup_1_to_2_threads_" + v.name] = speedup;
+    derived["speedup_1_to_2_threads_best_" + v.name] = speedup_best;
     derived["ppe_solve_time_exponent_" + v.name] = exponent;
-    speedups += fmt::format("{}{:.2f}x ({})", speedups.empty() ? "" : ", ", speedup, v.name);
+    speedups += fmt::format("{}{:.2f}x, best {:.2f}x ({})", speedups.empty() ? "" : "; ", speedup,
+                            speedup_best, v.name);
     exponents += fmt::format("{}{:.2f} ({})", exponents.empty() ? "" : ", ", exponent, v.name);
   }
-  fmt::print("\nspeed-up from 1 to 2 threads at N = {:.0e}: {}\n", n_speedup, speedups);
+  fmt::print("\nspeed-up from 1 to 2 threads at N = {:.0e} (medians of {} runs): {}\n", n_speedup,
+             opt.repeat, speedups);
   fmt::print("PPE solve time per step ~ N^p over the sweep: p = {}\n", exponents);
   fmt::print(
-      "Columns: p-steps/s = particle-steps per second; wall/sim = wall s per simulated s; PPE it "
+      "Columns: p-steps/s = particle-steps per second (the run of median loop time of those "
+      "repeated, --repeat); best = the fastest run's; wall/sim = wall s per simulated s; PPE it "
       "and visc it per step; B/part = peak resident memory per particle (bytes); the last seven: "
       "share of the loop's wall time in neighbours, rheology, viscosity solve, PPE assembly, PPE "
       "solve, correction and output (%).\n");

@@ -2,7 +2,9 @@
 // and a size sweep of the dam break, each run as its own `granmps run` process, so that its peak
 // memory is its own.
 #pragma once
+#include <cstddef>
 #include <string>
+#include <vector>
 
 namespace granmps {
 
@@ -10,7 +12,16 @@ struct BenchOptions {
   int threads = 0;        // 0: all cores
   bool quick = false;     // small sizes and short simulated times only
   std::string json_file;  // also write the records here
+  // Runs of each short case (the size sweep below 1e6 and the speed-up): the record is the run of
+  // median loop time, with every run's time and the best. On these shared two-core machines the
+  // same run's wall time moves by up to 40% from minute to minute (2026-12-17), so one run says
+  // little about the code.
+  int repeat = 3;
 };
+
+// The run a repeated measurement reports: the one of median time (the lower median for an even
+// count; equal times keep their order), so that one disturbed run moves the figure by one place.
+std::size_t median_run(const std::vector<double>& seconds);
 
 // Prints a table of the records and the derived figures (1-to-2-thread speed-up, the exponent of
 // the PPE solve time per step against N); returns the exit code.
