@@ -39,6 +39,10 @@ target_link_libraries(granmps_lib
   PRIVATE granmps_warnings ${HYPRE_LIBRARY} MPI::MPI_CXX)
 target_include_directories(granmps_lib SYSTEM PRIVATE ${HYPRE_INCLUDE_DIR})
 target_compile_definitions(granmps_lib PUBLIC GRANMPS_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+# No errno from the math functions (nothing reads it): sqrt then compiles to one instruction
+# without a call path for negative arguments, in every neighbour loop. The 1.1e5 dam break on
+# one pinned thread: 3% faster (correction 7%, free surface 13%, PPE assembly 6%), 2026-12-17.
+target_compile_options(granmps_lib PUBLIC -fno-math-errno)
 
 add_executable(granmps apps/granmps.cpp)
 target_link_libraries(granmps PRIVATE granmps_lib CLI11::CLI11 granmps_warnings)

@@ -38,6 +38,9 @@ inline void place_diagonal(int* col, const RowValues& val, int count) {
 }
 
 inline double harmonic_mean(double a, double b) {
+  // Equal viscosities (a Newtonian fluid, a granular layer at its cap) are the common case: their
+  // mean is exact and costs no division.
+  if (a == b) return a;
   return a + b > 0.0 ? 2.0 * a * b / (a + b) : 0.0;
 }
 
