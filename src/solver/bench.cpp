@@ -172,9 +172,10 @@ int run_bench(const BenchOptions& opt) {
                                     fmt::format("output.interval={:.6g}", end), "output.vtu=false",
                                     "output.checkpoint_wall_interval=0"};
   };
-  // The size sweep with each PPE solver, to choose by measurement.
-  const std::vector<double> sizes =
-      opt.quick ? std::vector<double>{1e3, 1e4} : std::vector<double>{1e3, 1e4, 1e5, 1e6};
+  // The size sweep with each PPE solver, to choose by measurement; 5e3 and 5e4 are the sizes
+  // issue #2 asks the bench for.
+  const std::vector<double> sizes = opt.quick ? std::vector<double>{1e3, 5e3, 1e4}
+                                              : std::vector<double>{1e3, 5e3, 1e4, 5e4, 1e5, 1e6};
   const auto with = [](std::vector<std::string> sets, const SolverVariant& v) {
     sets.insert(sets.end(), v.sets.begin(), v.sets.end());
     return sets;
