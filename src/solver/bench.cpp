@@ -5,6 +5,8 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <array>
+#include <chrono>
 #include <cmath>
 #include <filesystem>
 #include <nlohmann/json.hpp>
@@ -135,6 +137,31 @@ void print_row(const nlohmann::json& r) {
   std::fflush(stdout);
 }
 
+// How much the threads slow each other on this machine: the time of a compute loop that stays in
+// the core's own cache, with `threads` copies run at once, over its time alone (the slowest
+// copy's; 1 when the cores are the machine's own). On the shared two-core machines of this
+// project it was 1.1-1.4 at times (2026-12-17), and the two-thread figures then fall with it.
+double concurrent_slowdown(int threads) {
+  const auto loop_seconds = [] {
+    const auto start = std::chrono::steady_clock::now();
+    std::array<double, 4096> a{};
+    double sum = 0.0;
+    for (int rep = 0; rep < 40000; ++rep)
+      for (double& v : a) {
+        v = v * 0.999 + 1.0;
+        sum += v;
+      }
+    volatile double sink = sum;  // the loop's result is used
+    (void)sink;
+    return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  };
+  const double alone = loop_seconds();
+  double slowest = 0.0;
+#pragma omp parallel num_threads(threads) reduction(max : slowest)
+  slowest = std::max(slowest, loop_seconds());
+  return alone > 0.0 ? slowest / alone : 0.0;
+}
+
 }  // namespace
 
 std::size_t median_run(const std::vector<double>& seconds) {
@@ -200,6 +227,7 @@ int run_bench(const BenchOptions& opt) {
       "{:>4} {:>4} {:>4} {:>4} {:>4}\n",
       "case", "solver", "particles", "thr", "steps", "p-steps/s", "best", "wall/sim", "PPE it",
       "visc it", "wall s", "B/part", "nb%", "rh%", "vis%", "asm%", "ppe%", "cor%", "out%");
+  const double slowdown_before = concurrent_slowdown(threads);
   nlohmann::json records = nlohmann::json::array();
   for (const auto& b : runs) {
     records.push_back(run_one(b, dir));
@@ -207,8 +235,11 @@ int run_bench(const BenchOptions& opt) {
   }
   fs::remove_all(dir);
 
+  const double slowdown_after = concurrent_slowdown(threads);
   nlohmann::json derived;
   derived["speedup_particles"] = n_speedup;
+  derived["concurrent_slowdown_before"] = slowdown_before;
+  derived["concurrent_slowdown_after"] = slowdown_after;
   std::string speedups, exponents;
   for (const auto& v : solver_variants()) {
     double t1 = 0, t2 = 0, best1 = 0, best2 = 0;
@@ -238,6 +269,10 @@ int run_bench(const BenchOptions& opt) {
   fmt::print("\nspeed-up from 1 to 2 threads at N = {:.0e} (medians of {} runs): {}\n", n_speedup,
              opt.repeat, speedups);
   fmt::print("PPE solve time per step ~ N^p over the sweep: p = {}\n", exponents);
+  fmt::print(
+      "machine: {} copies of a compute loop run at once took {:.2f}x its time alone before the "
+      "runs and {:.2f}x after (1.00: the cores do not slow each other)\n",
+      threads, slowdown_before, slowdown_after);
   fmt::print(
       "Columns: p-steps/s = particle-steps per second (the run of median loop time of those "
       "repeated, --repeat); best = the fastest run's; wall/sim = wall s per simulated s; PPE it "
