@@ -162,6 +162,26 @@ double concurrent_slowdown(int threads) {
   return alone > 0.0 ? slowest / alone : 0.0;
 }
 
+// The memory bandwidth that `threads` threads get (GB/s): a triad a = b + s c over three arrays of
+// 64 MB, far beyond the caches, timed over five passes after one that touches the pages. The
+// other tenants of a shared machine take it too: the in-cache loop above does not see that.
+double memory_bandwidth(int threads) {
+  const std::size_t n = std::size_t{1} << 23;  // doubles an array
+  std::vector<double> a(n, 0.0), b(n, 1.0), c(n, 2.0);
+  const auto pass = [&] {
+#pragma omp parallel for schedule(static) num_threads(threads)
+    for (std::size_t i = 0; i < n; ++i) a[i] = b[i] + 0.5 * c[i];
+  };
+  pass();
+  const auto start = std::chrono::steady_clock::now();
+  constexpr int passes = 5;
+  for (int k = 0; k < passes; ++k) pass();
+  const double seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  return seconds > 0.0 ? passes * 3.0 * static_cast<double>(n * sizeof(double)) / seconds / 1e9
+                       : 0.0;
+}
+
 }  // namespace
 
 std::size_t median_run(const std::vector<double>& seconds) {
@@ -228,6 +248,7 @@ int run_bench(const BenchOptions& opt) {
       "case", "solver", "particles", "thr", "steps", "p-steps/s", "best", "wall/sim", "PPE it",
       "visc it", "wall s", "B/part", "nb%", "rh%", "vis%", "asm%", "ppe%", "cor%", "out%");
   const double slowdown_before = concurrent_slowdown(threads);
+  const double bandwidth_before = memory_bandwidth(threads);
   nlohmann::json records = nlohmann::json::array();
   for (const auto& b : runs) {
     records.push_back(run_one(b, dir));
@@ -236,10 +257,13 @@ int run_bench(const BenchOptions& opt) {
   fs::remove_all(dir);
 
   const double slowdown_after = concurrent_slowdown(threads);
+  const double bandwidth_after = memory_bandwidth(threads);
   nlohmann::json derived;
   derived["speedup_particles"] = n_speedup;
   derived["concurrent_slowdown_before"] = slowdown_before;
   derived["concurrent_slowdown_after"] = slowdown_after;
+  derived["memory_bandwidth_gb_s_before"] = bandwidth_before;
+  derived["memory_bandwidth_gb_s_after"] = bandwidth_after;
   std::string speedups, exponents;
   for (const auto& v : solver_variants()) {
     double t1 = 0, t2 = 0, best1 = 0, best2 = 0;
@@ -271,8 +295,9 @@ int run_bench(const BenchOptions& opt) {
   fmt::print("PPE solve time per step ~ N^p over the sweep: p = {}\n", exponents);
   fmt::print(
       "machine: {} copies of a compute loop run at once took {:.2f}x its time alone before the "
-      "runs and {:.2f}x after (1.00: the cores do not slow each other)\n",
-      threads, slowdown_before, slowdown_after);
+      "runs and {:.2f}x after (1.00: the cores do not slow each other); memory bandwidth on {} "
+      "threads {:.1f} GB/s before and {:.1f} GB/s after\n",
+      threads, slowdown_before, slowdown_after, threads, bandwidth_before, bandwidth_after);
   fmt::print(
       "Columns: p-steps/s = particle-steps per second (the run of median loop time of those "
       "repeated, --repeat); best = the fastest run's; wall/sim = wall s per simulated s; PPE it "
