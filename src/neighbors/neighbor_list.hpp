@@ -78,7 +78,8 @@ class NeighborList {
   // Block b of `blocks` of the particles: equal shares of the lists' entries, which is how the
   // work of a loop over the neighbours divides (full lists in the bulk and along walls, short
   // ones at the free surface and in spray: equal particle counts left one thread waiting on the
-  // other, 2026-12-17). Loops run `#pragma omp parallel for schedule(static, 1)` over the blocks.
+  // other, 2026-12-17). Loops run `#pragma omp parallel for schedule(static, 1)` over the
+  // loop_blocks() blocks, block(b) each.
   auto block(int b, int blocks) const {
     const auto first_of = [&](int k) {
       if (offsets_.empty()) return std::size_t{0};
@@ -90,6 +91,9 @@ class NeighborList {
     };
     return std::views::iota(first_of(b), first_of(b + 1));
   }
+  // The blocks the neighbour loops split the particles into: one a thread of the last build.
+  int loop_blocks() const { return std::max(1, static_cast<int>(blocks_.size())); }
+  auto block(int b) const { return block(b, loop_blocks()); }
   double radius() const { return radius_; }
   const Box<D>& box() const { return box_; }
   std::size_t memory_bytes() const;

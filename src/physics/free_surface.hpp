@@ -1,6 +1,5 @@
 // Free-surface detection (METHOD.md section 3, step 5).
 #pragma once
-#include <omp.h>
 #include <vector>
 
 #include "core/particles.hpp"
@@ -19,10 +18,10 @@ int mark_free_surface(const Neighborhood<D>& nb, const std::vector<std::int32_t>
                       std::vector<double>& number_density, std::vector<std::int32_t>& surface) {
   const double count_limit = count_ratio * kr.lattice_neighbors;
   int total = 0;
-  const int blocks = omp_get_max_threads();
+  const int blocks = nb.list.loop_blocks();
 #pragma omp parallel for schedule(static, 1) reduction(+ : total)
   for (int b = 0; b < blocks; ++b)
-    for (const std::size_t i : nb.list.block(b, blocks)) {
+    for (const std::size_t i : nb.list.block(b)) {
       int count = 0;
       number_density[i] = number_density_at(nb, i, kr.re, count);
       const bool flagged =

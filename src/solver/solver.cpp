@@ -1,7 +1,5 @@
 #include "solver/solver.hpp"
 
-#include <omp.h>
-
 #include <fmt/format.h>
 #include <algorithm>
 #include <cmath>
@@ -119,7 +117,6 @@ void Solver<D>::refresh_diagnostics() {
 
 template <int D>
 void Solver<D>::build_neighbors() {
-  blocks_ = omp_get_max_threads();
   const double rmax = std::max({s_.re_density, s_.re_gradient, s_.re_laplacian});
   neighbors_.build(ps_, s_.domain, (rmax + s_.neighbor_skin) * s_.spacing,
                    NeighborList<D>::Sort::when_disordered);
@@ -188,8 +185,8 @@ void Solver<D>::update_rheology() {
   // Smoothed, non-negative rheology pressure p+ = sum p+_j w / sum w over the neighbours, so that
   // the PPE's particle noise does not drive the viscosity.
 #pragma omp parallel for schedule(static, 1)
-  for (int b = 0; b < blocks_; ++b)
-    for (const std::size_t i : neighbors_.block(b, blocks_)) {
+  for (int b = 0; b < neighbors_.loop_blocks(); ++b)
+    for (const std::size_t i : neighbors_.block(b)) {
       if (!is_fluid(kind[i])) {
         p_plus[i] = std::max(p[i], 0.0);
         continue;
@@ -208,8 +205,8 @@ void Solver<D>::update_rheology() {
   const auto slips = coulomb_base();
   const auto no_slip_wall = [&](std::size_t j) { return !is_fluid(kind[j]) && !slips(j); };
 #pragma omp parallel for schedule(static, 1)
-  for (int b = 0; b < blocks_; ++b)
-    for (const std::size_t i : neighbors_.block(b, blocks_)) {
+  for (int b = 0; b < neighbors_.loop_blocks(); ++b)
+    for (const std::size_t i : neighbors_.block(b)) {
       if (!is_fluid(kind[i])) {
         shear_rate[i] = eta[i] = I[i] = mu[i] = phi[i] = tau_xy[i] = 0.0;
         continue;
@@ -239,8 +236,8 @@ int Solver<D>::number_rows(const Neighborhood<D>& nb, IsUnknown&& is_unknown, Sp
     if (is_unknown(i)) row_of_[i] = rows++;
   row_sizes_.assign(static_cast<std::size_t>(rows), 0);
 #pragma omp parallel for schedule(static, 1)
-  for (int b = 0; b < blocks_; ++b)
-    for (const std::size_t i : neighbors_.block(b, blocks_)) {
+  for (int b = 0; b < neighbors_.loop_blocks(); ++b)
+    for (const std::size_t i : neighbors_.block(b)) {
       if (row_of_[i] < 0) continue;
       int c = 1;
       nb.for_each(i, k_laplacian_.re, is_unknown,
@@ -255,8 +252,8 @@ template <int D>
 template <typename Row>
 void Solver<D>::fill_rows(Row&& row) {
 #pragma omp parallel for schedule(static, 1)
-  for (int b = 0; b < blocks_; ++b)
-    for (const std::size_t i : neighbors_.block(b, blocks_)) {
+  for (int b = 0; b < neighbors_.loop_blocks(); ++b)
+    for (const std::size_t i : neighbors_.block(b)) {
       const int r = row_of_[i];
       if (r < 0) continue;
       int* col = system_.columns(r);
@@ -345,8 +342,8 @@ void Solver<D>::predict_velocity() {
 
   if (s_.viscosity_scheme == ViscosityScheme::explicit_) {
 #pragma omp parallel for schedule(static, 1)
-    for (int b = 0; b < blocks_; ++b)
-      for (const std::size_t i : neighbors_.block(b, blocks_)) {
+    for (int b = 0; b < neighbors_.loop_blocks(); ++b)
+      for (const std::size_t i : neighbors_.block(b)) {
         if (!is_fluid(kind[i])) {
           u_star_[i] = u[i];
           continue;
@@ -437,8 +434,8 @@ void Solver<D>::collide() {
   scratch_.assign(u_star_.begin(), u_star_.end());
   int hits = 0;
 #pragma omp parallel for schedule(static, 1) reduction(+ : hits)
-  for (int b = 0; b < blocks_; ++b)
-    for (const std::size_t i : neighbors_.block(b, blocks_)) {
+  for (int b = 0; b < neighbors_.loop_blocks(); ++b)
+    for (const std::size_t i : neighbors_.block(b)) {
       if (!is_fluid(kind[i])) continue;
       Vec<D> du = Vec<D>::zero();
       nb.for_each(i, s_.collision_distance * s_.spacing, all_neighbors,
@@ -634,8 +631,8 @@ void Solver<D>::correct() {
   pmin_.resize(n);
   if (s_.gradient_form != GradientForm::corrected) {  // corrected: its own residual minimum
 #pragma omp parallel for schedule(static, 1)
-    for (int b = 0; b < blocks_; ++b)
-      for (const std::size_t i : neighbors_.block(b, blocks_))
+    for (int b = 0; b < neighbors_.loop_blocks(); ++b)
+      for (const std::size_t i : neighbors_.block(b))
         pmin_[i] = is_dummy(kind[i])
                        ? 0.0
                        : neighborhood_minimum(nb, i, k_gradient_.re, p, pressure_carrier);
@@ -643,8 +640,8 @@ void Solver<D>::correct() {
   // Gradients first (at r*), then the moves, so that no particle sees a neighbour already moved.
   scratch_.resize(n);
 #pragma omp parallel for schedule(static, 1)
-  for (int b = 0; b < blocks_; ++b)
-    for (const std::size_t i : neighbors_.block(b, blocks_)) {
+  for (int b = 0; b < neighbors_.loop_blocks(); ++b)
+    for (const std::size_t i : neighbors_.block(b)) {
       if (!is_fluid(kind[i])) continue;
       const Vec<D> g =
           pressure_gradient(nb, i, k_gradient_, p, pmin_, s_.gradient_form, pressure_carrier);

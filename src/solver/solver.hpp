@@ -162,7 +162,6 @@ class Solver {
   std::vector<double> b_visc_, x_visc_;  // viscous right-hand sides and solutions, interleaved
   std::vector<Vec<D>> u_star_, scratch_, u_div_;
   std::vector<double> pmin_;
-  int blocks_ = 1;  // the neighbour loops' blocks of particles (NeighborList::block): one a thread
   bool diagnostics_due_ = true;
 };
 
