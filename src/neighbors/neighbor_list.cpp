@@ -3,11 +3,84 @@
 #include <omp.h>
 
 #include <algorithm>
+#include <bit>
 #include <cmath>
+#include <cstring>
 #include <numeric>
 #include <stdexcept>
+#if defined(__AVX2__)
+#include <immintrin.h>
+#endif
 
 namespace granmps {
+
+namespace {
+
+// Appends to out (from out[count] on) the particles order[q], q0 <= q < q1, that lie closer than
+// sqrt(r2) to xi, particle i itself excluded, and returns the new count. xs[k][q] is coordinate k
+// of particle order[q]: the candidates' coordinates are read contiguously. Every candidate is
+// written and the count advances only for a neighbour: no branch to mispredict on the one in
+// three candidates that is in range. out needs room for q1 - q0 entries past count.
+template <int D>
+std::size_t append_within(const std::array<const double*, D>& xs, const std::uint32_t* order,
+                          std::uint32_t q0, std::uint32_t q1, const Vec<D>& xi, std::uint32_t i,
+                          double r2, const Box<D>& box, bool any_periodic, std::int32_t* out,
+                          std::size_t count) {
+  std::array<double, D> period{};
+  for (int k = 0; k < D; ++k) period[k] = box.periodic[k] ? box.hi[k] - box.lo[k] : 0.0;
+  std::uint32_t q = q0;
+#if defined(__AVX2__)
+  // Four candidates at a time: their distances in one vector, the in-range lanes' indices moved
+  // to the front by a byte shuffle and stored together (the same list as the scalar loop below,
+  // in the same order: the arithmetic is the same, lane by lane).
+  static constexpr auto compaction = [] {
+    std::array<std::array<std::uint8_t, 16>, 16> table{};
+    for (int mask = 0; mask < 16; ++mask) {
+      int slot = 0;
+      for (int lane = 0; lane < 4; ++lane)
+        if (mask >> lane & 1) {
+          for (int b = 0; b < 4; ++b) table[mask][4 * slot + b] = std::uint8_t(4 * lane + b);
+          ++slot;
+        }
+      for (; slot < 4; ++slot)
+        for (int b = 0; b < 4; ++b) table[mask][4 * slot + b] = 0x80;  // zero
+    }
+    return table;
+  }();
+  using v4d = double __attribute__((vector_size(32)));
+  const __m128i self = _mm_set1_epi32(static_cast<int>(i));
+  for (; q + 4 <= q1; q += 4) {
+    v4d d2 = {0.0, 0.0, 0.0, 0.0};
+    for (int k = 0; k < D; ++k) {
+      v4d d;
+      std::memcpy(&d, xs[k] + q, sizeof d);
+      d -= xi[k];
+      if (any_periodic && period[k] > 0.0) {  // Box::displacement's minimum image, lane by lane
+        const double L = period[k];
+        d = d > 0.5 * L ? d - L : (d < -0.5 * L ? d + L : d);
+      }
+      d2 += d * d;
+    }
+    const __m128i j = _mm_loadu_si128(reinterpret_cast<const __m128i*>(order + q));
+    const int in_range = _mm256_movemask_pd((__m256d)(d2 < r2)) &
+                         ~_mm_movemask_ps(_mm_castsi128_ps(_mm_cmpeq_epi32(j, self)));
+    const __m128i shuffle =
+        _mm_loadu_si128(reinterpret_cast<const __m128i*>(compaction[in_range].data()));
+    _mm_storeu_si128(reinterpret_cast<__m128i*>(out + count), _mm_shuffle_epi8(j, shuffle));
+    count += static_cast<std::size_t>(std::popcount(static_cast<unsigned>(in_range)));
+  }
+#endif
+  for (; q < q1; ++q) {
+    Vec<D> d;
+    for (int k = 0; k < D; ++k) d[k] = xs[k][q];
+    d = any_periodic ? box.displacement(xi, d) : d - xi;
+    out[count] = static_cast<std::int32_t>(order[q]);
+    count += static_cast<std::size_t>((norm2(d) < r2) & (order[q] != i));
+  }
+  return count;
+}
+
+}  // namespace
 
 template <int D>
 std::size_t NeighborList<D>::cell_of(const Vec<D>& x) const {
@@ -72,6 +145,14 @@ void NeighborList<D>::build(ParticleSet<D>& particles, const Box<D>& box, double
     cell_of_particle_.swap(sorted);
     for (std::size_t i = 0; i < n; ++i) order_[i] = static_cast<std::uint32_t>(i);
   }
+  std::array<const double*, D> xs;
+  for (int k = 0; k < D; ++k) {
+    sorted_x_[k].resize(n);
+    xs[k] = sorted_x_[k].data();
+  }
+#pragma omp parallel for schedule(static)
+  for (std::size_t q = 0; q < n; ++q)
+    for (int k = 0; k < D; ++k) sorted_x_[k][q] = x[order_[q]][k];
 
   // The (2 reach + 1)^D cells around i's cell, with wrap-around on periodic axes. Along axis 0
   // the cells of a stencil row are consecutive, and after a sort by cell so are their particles:
@@ -157,29 +238,29 @@ void NeighborList<D>::build(ParticleSet<D>& particles, const Box<D>& box, double
       const std::size_t start = count;
       const Vec<D> xi = x[i];
       for_each_candidate_run(i, [&](std::uint32_t q0, std::uint32_t q1) {
-        if (count + (q1 - q0) > mine.capacity) {  // rare: more neighbours than expected
-          const std::size_t capacity = std::max(2 * mine.capacity, count + (q1 - q0));
+        const std::size_t room = count + (q1 - q0);  // append_within writes every candidate
+        if (room > mine.capacity) {                  // rare: more neighbours than expected
+          const std::size_t capacity = std::max(2 * mine.capacity, room);
           std::unique_ptr<std::int32_t[]> grown(new std::int32_t[capacity]);
           std::copy_n(mine.data.get(), count, grown.get());
           mine.data = std::move(grown);
           mine.capacity = capacity;
         }
-        std::int32_t* out = mine.data.get();
-        // Every candidate is written and the count advances only for a neighbour: no branch to
-        // mispredict on the one in three candidates that is in range. Without periodic axes the
-        // minimum image is the plain difference (the common case, free of the image's branches).
-        for (std::uint32_t q = q0; q < q1; ++q) {
-          const std::uint32_t j = order_[q];
-          const Vec<D> d = any_periodic ? box.displacement(xi, x[j]) : x[j] - xi;
-          out[count] = static_cast<std::int32_t>(j);
-          count += static_cast<std::size_t>((norm2(d) < r2) & (j != i));
-        }
+        count = append_within<D>(xs, order_.data(), q0, q1, xi, static_cast<std::uint32_t>(i), r2,
+                                 box, any_periodic, mine.data.get(), count);
       });
-      // Ascending neighbour order, independent of the cell visit order (after a sort by cell the
-      // visit order is already ascending, away from periodic seams).
+      // Ascending neighbour order, independent of the cell visit order. After a sort by cell the
+      // visit order is already ascending (away from periodic seams), and between sorts the
+      // particles stay nearly in cell order (Sort::when_disordered), so that a row has few
+      // entries out of place: an insertion sort moves only those (std::sort partitions first).
       std::int32_t* row = mine.data.get() + start;
       std::int32_t* row_end = mine.data.get() + count;
-      if (!std::is_sorted(row, row_end)) std::sort(row, row_end);
+      for (std::int32_t* a = row + 1; a < row_end; ++a) {
+        const std::int32_t v = *a;
+        std::int32_t* b = a;
+        for (; b > row && b[-1] > v; --b) *b = b[-1];
+        *b = v;
+      }
       offsets_[i + 1] = count - start;
     }
     std::size_t start = 0;  // the array no longer grows: point each particle at its list
@@ -201,6 +282,7 @@ std::size_t NeighborList<D>::memory_bytes() const {
   return cell_start_.capacity() * sizeof(std::uint32_t) +
          cell_of_particle_.capacity() * sizeof(std::uint32_t) +
          order_.capacity() * sizeof(std::uint32_t) + offsets_.capacity() * sizeof(std::size_t) +
+         D * sorted_x_[0].capacity() * sizeof(double) +
          std::accumulate(blocks_.begin(), blocks_.end(), std::size_t{0},
                          [](std::size_t s, const IndexBlock& b) {
                            return s + b.capacity * sizeof(std::int32_t);

@@ -108,6 +108,8 @@ class NeighborList {
   std::vector<std::uint32_t> cell_start_;  // counting sort: first particle of each cell
   std::vector<std::uint32_t> cell_of_particle_;
   std::vector<std::uint32_t> order_;
+  // Coordinate k of particle order_[q] at [k][q]: the search reads its candidates contiguously.
+  std::array<std::vector<double>, D> sorted_x_;
   std::vector<std::size_t> offsets_;
   // The lists of one thread's particles each, in an array allocated without zero-filling: pages
   // beyond the lists in use are never touched and cost no resident memory.
