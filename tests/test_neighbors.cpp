@@ -274,10 +274,11 @@ TEST(NeighborList, SortsWhenDisorderedAndListsDoNotDependOnThreads) {
 }
 
 // The loops' blocks (NeighborList::block): consecutive, covering every particle once, and each
-// within one list of an equal share of the entries (a block ends at the first particle whose
-// list starts at or beyond its share), on particles whose density varies fourfold across the
-// box, so that equal particle counts would not be equal shares.
-TEST(NeighborList, BlocksCoverEveryParticleWithEqualShares) {
+// within one list of an equal share of the fluid particles' entries (a block ends at the first
+// particle whose prefix reaches its share), on particles whose density varies fourfold across
+// the box, so that equal particle counts would not be equal shares, with wall particles in the
+// upper half, whose entries do not count (the loops that dominate a step work on the fluid).
+TEST(NeighborList, BlocksCoverEveryParticleWithEqualSharesOfTheFluid) {
   std::mt19937 rng(20261217u);
   std::uniform_real_distribution<double> unit(0.0, 1.0);
   Box<2> box;
@@ -285,12 +286,18 @@ TEST(NeighborList, BlocksCoverEveryParticleWithEqualShares) {
   ParticleSet<2> ps;
   for (int i = 0; i < 3000; ++i) {
     const double y = unit(rng);
-    if (unit(rng) < 0.25 + 0.75 * y) ps.add(Vec<2>{{unit(rng), y}}, Kind::fluid);
+    if (unit(rng) < 0.25 + 0.75 * y)
+      ps.add(Vec<2>{{unit(rng), y}}, y > 0.5 && unit(rng) < 0.5 ? Kind::wall : Kind::fluid);
   }
   NeighborList<2> list;
   list.build(ps, box, 0.05);
-  std::size_t max_count = 0;
-  for (std::size_t i = 0; i < list.size(); ++i) max_count = std::max(max_count, list.count(i));
+  const auto& kind = ps.kind();
+  std::size_t max_count = 0, fluid_entries = 0;
+  for (std::size_t i = 0; i < list.size(); ++i) {
+    max_count = std::max(max_count, list.count(i));
+    if (is_fluid(kind[i])) fluid_entries += list.count(i);
+  }
+  ASSERT_LT(fluid_entries, list.pairs());  // the walls have entries that do not count
   for (const int blocks : {1, 2, 3, 7}) {
     std::size_t next = 0;
     for (int b = 0; b < blocks; ++b) {
@@ -298,9 +305,9 @@ TEST(NeighborList, BlocksCoverEveryParticleWithEqualShares) {
       for (const std::size_t i : list.block(b, blocks)) {
         EXPECT_EQ(i, next);
         ++next;
-        entries += list.count(i);
+        if (is_fluid(kind[i])) entries += list.count(i);
       }
-      const double share = static_cast<double>(list.pairs()) / blocks;
+      const double share = static_cast<double>(fluid_entries) / blocks;
       EXPECT_NEAR(static_cast<double>(entries), share, static_cast<double>(max_count) + 1.0)
           << "block " << b << " of " << blocks;
     }

@@ -273,7 +273,13 @@ void NeighborList<D>::build(ParticleSet<D>& particles, const Box<D>& box, double
       for (std::size_t b = static_cast<std::size_t>(nt); b < blocks_.size(); ++b)
         blocks_[b] = IndexBlock{};
   }
-  for (std::size_t i = 0; i < n; ++i) offsets_[i + 1] += offsets_[i];
+  const auto& kind = particles.kind();
+  work_.resize(n + 1);
+  work_[0] = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    work_[i + 1] = work_[i] + (is_fluid(kind[i]) ? offsets_[i + 1] : 0);
+    offsets_[i + 1] += offsets_[i];
+  }
   mean_count_ = n > 0 ? static_cast<double>(offsets_[n]) / static_cast<double>(n) : 0.0;
 }
 
@@ -281,7 +287,8 @@ template <int D>
 std::size_t NeighborList<D>::memory_bytes() const {
   return cell_start_.capacity() * sizeof(std::uint32_t) +
          cell_of_particle_.capacity() * sizeof(std::uint32_t) +
-         order_.capacity() * sizeof(std::uint32_t) + offsets_.capacity() * sizeof(std::size_t) +
+         order_.capacity() * sizeof(std::uint32_t) +
+         (offsets_.capacity() + work_.capacity()) * sizeof(std::size_t) +
          D * sorted_x_[0].capacity() * sizeof(double) +
          std::accumulate(blocks_.begin(), blocks_.end(), std::size_t{0},
                          [](std::size_t s, const IndexBlock& b) {

@@ -75,19 +75,22 @@ class NeighborList {
   const std::int32_t* end(std::size_t i) const { return row_begin_[i] + count(i); }
   std::size_t count(std::size_t i) const { return offsets_[i + 1] - offsets_[i]; }
   std::size_t pairs() const { return offsets_.empty() ? 0 : offsets_.back(); }
-  // Block b of `blocks` of the particles: equal shares of the lists' entries, which is how the
-  // work of a loop over the neighbours divides (full lists in the bulk and along walls, short
-  // ones at the free surface and in spray: equal particle counts left one thread waiting on the
-  // other, 2026-12-17). Loops run `#pragma omp parallel for schedule(static, 1)` over the
-  // loop_blocks() blocks, block(b) each.
+  // Block b of `blocks` of the particles: equal shares of the fluid particles' list entries,
+  // which is how the work of a loop over the neighbours divides. Equal particle counts left one
+  // thread waiting on the other (full lists in the bulk and along walls, short ones at the free
+  // surface and in spray, 2026-12-17), and so did equal shares of all particles' entries: the
+  // loops that dominate the step (the PPE's rows, the pressure gradient, the viscous term) work
+  // on the fluid, while the walls above it, whose lists count as much, sit mostly in the last
+  // block. Loops run `#pragma omp parallel for schedule(static, 1)` over the loop_blocks()
+  // blocks, block(b) each.
   auto block(int b, int blocks) const {
     const auto first_of = [&](int k) {
-      if (offsets_.empty()) return std::size_t{0};
+      if (work_.empty()) return std::size_t{0};
       if (k >= blocks) return size();
       const std::size_t target =
-          pairs() * static_cast<std::size_t>(k) / static_cast<std::size_t>(blocks);
-      return static_cast<std::size_t>(
-          std::lower_bound(offsets_.begin(), offsets_.end() - 1, target) - offsets_.begin());
+          work_.back() * static_cast<std::size_t>(k) / static_cast<std::size_t>(blocks);
+      return static_cast<std::size_t>(std::lower_bound(work_.begin(), work_.end() - 1, target) -
+                                      work_.begin());
     };
     return std::views::iota(first_of(b), first_of(b + 1));
   }
@@ -111,6 +114,7 @@ class NeighborList {
   // Coordinate k of particle order_[q] at [k][q]: the search reads its candidates contiguously.
   std::array<std::vector<double>, D> sorted_x_;
   std::vector<std::size_t> offsets_;
+  std::vector<std::size_t> work_;  // prefix sums of the fluid particles' list entries (block())
   // The lists of one thread's particles each, in an array allocated without zero-filling: pages
   // beyond the lists in use are never touched and cost no resident memory.
   struct IndexBlock {
