@@ -3,6 +3,8 @@
 // serves all of them. Callers loop over particles under OpenMP.
 #pragma once
 #include <algorithm>
+#include <array>
+#include <cstdint>
 #include <vector>
 
 #include "core/vec.hpp"
@@ -78,11 +80,25 @@ Vec<D> pressure_gradient(const Neighborhood<D>& nb, std::size_t i, const KernelR
     // lattice, where the plain form's moment falls short of one.
     Mat<D> M = Mat<D>::zero();
     Vec<D> asym = Vec<D>::zero();
+    // The pairs in range are kept for the stabilisation's pass below, which then reads them
+    // instead of filtering the whole list again (one candidate in three is in range at 2.1 l0);
+    // a particle with more of them than the buffer holds scans the list again.
+    constexpr int max_kept = 96;
+    std::array<std::uint32_t, max_kept> kept_j;
+    std::array<Vec<D>, max_kept> kept_r;
+    int kept = 0;
+    bool all_kept = true;
     nb.for_each(i, kr.re, keep, [&](std::size_t j, const Vec<D>& rij, double r2, double w) {
       const double q = w / r2;  // one division a pair: the pass is bound by them
       g += ((p[j] - p[i]) * q) * rij;
       asym += q * rij;
       add_outer(M, rij, rij, q);
+      if (kept < max_kept) {
+        kept_j[static_cast<std::size_t>(kept)] = static_cast<std::uint32_t>(j);
+        kept_r[static_cast<std::size_t>(kept++)] = rij;
+      } else {
+        all_kept = false;
+      }
     });
     scale(M, 1.0 / kr.n0);
     const Mat<D> C = corrective_matrix(M);
@@ -111,9 +127,15 @@ Vec<D> pressure_gradient(const Neighborhood<D>& nb, std::size_t i, const KernelR
     // neighbours crowd; a linear field (hydrostatics, free fall) has no residual and so feels no
     // such force, which removes the shear instability that p_i - min p_j drives under gravity.
     double rmin = 0.0;
-    nb.for_each(i, kr.re, keep, [&](std::size_t j, const Vec<D>& rij, double, double) {
+    const auto residual = [&](std::size_t j, const Vec<D>& rij) {
       rmin = std::min(rmin, p[j] - p[i] - dot(cg, rij));
-    });
+    };
+    if (all_kept)
+      for (int k = 0; k < kept; ++k)
+        residual(kept_j[static_cast<std::size_t>(k)], kept_r[static_cast<std::size_t>(k)]);
+    else
+      nb.for_each(i, kr.re, keep,
+                  [&](std::size_t j, const Vec<D>& rij, double, double) { residual(j, rij); });
     return cg - (double(D) * rmin / kr.n0) * asym;
   }
   nb.for_each(i, kr.re, keep, [&](std::size_t j, const Vec<D>& rij, double r2, double w) {
@@ -147,34 +169,54 @@ Mat<D> corrective_matrix(const Neighborhood<D>& nb, std::size_t i, const KernelR
 inline constexpr auto no_neighbor = [](std::size_t) { return false; };
 
 // Velocity gradient G(a,b) = du_a/dx_b. Plain: (d/n0) sum (u_j - u_i) (x) r_ij w / r^2.
-// Corrected: (1/n0) sum (u_j - u_i) (x) (C r_ij) w / r^2. Neighbours for which mirrored(j) holds
-// (no-slip wall particles) carry the mirrored velocity 2 u_j - u_i, as in the viscous term: the
-// no-slip plane then lies on the wall face, half a spacing from the first particle row, rather
-// than on the wall particles' centres.
+// Corrected: (1/n0) sum (u_j - u_i) (x) (C r_ij) w / r^2. Its sums are gathered pair by pair, so
+// that a pass over the pairs that gathers other sums too (the rheology's) adds them on its way.
+template <int D>
+class VelocityGradientSums {
+ public:
+  explicit VelocityGradientSums(bool corrected) : corrected_(corrected) {}
+  // The pair (i, j): du = u_j - u_i (times `factor`), r_ij, |r_ij|^2 and w_ij.
+  void add(const Vec<D>& du, const Vec<D>& rij, double r2, double w, double factor = 1.0) {
+    const double q = w / r2;  // one division a pair
+    add_outer(S_, du, rij, factor * q);
+    if (corrected_) add_outer(M_, rij, rij, q);
+  }
+  Mat<D> gradient(const KernelRadius& kr) const {
+    Mat<D> S = S_;
+    if (!corrected_) {
+      for (int a = 0; a < D; ++a)
+        for (int b = 0; b < D; ++b) S(a, b) *= double(D) / kr.n0;
+      return S;
+    }
+    Mat<D> M = M_;
+    scale(M, 1.0 / kr.n0);
+    const Mat<D> C = corrective_matrix(M);
+    // sum du (x) (C r) = S C^T
+    Mat<D> G = Mat<D>::zero();
+    for (int a = 0; a < D; ++a)
+      for (int b = 0; b < D; ++b)
+        for (int k = 0; k < D; ++k) G(a, b) += S(a, k) * C(b, k) / kr.n0;
+    return G;
+  }
+
+ private:
+  bool corrected_;
+  Mat<D> S_ = Mat<D>::zero(), M_ = Mat<D>::zero();
+};
+
+// Neighbours for which mirrored(j) holds (no-slip wall particles) carry the mirrored velocity
+// 2 u_j - u_i, as in the viscous term: the no-slip plane then lies on the wall face, half a
+// spacing from the first particle row, rather than on the wall particles' centres.
 template <int D, typename Keep, typename Mirrored = decltype(no_neighbor)&>
 Mat<D> velocity_gradient(const Neighborhood<D>& nb, std::size_t i, const KernelRadius& kr,
                          const std::vector<Vec<D>>& u, bool corrected, Keep&& keep,
                          Mirrored&& mirrored = no_neighbor) {
-  Mat<D> S = Mat<D>::zero(), M = Mat<D>::zero();
+  VelocityGradientSums<D> sums(corrected);
   nb.for_each(i, kr.re, keep, [&](std::size_t j, const Vec<D>& rij, double r2, double w) {
-    const double factor = mirrored(j) ? 2.0 : 1.0;  // (2 u_j - u_i) - u_i = 2 (u_j - u_i)
-    const double q = w / r2;                        // one division a pair
-    add_outer(S, u[j] - u[i], rij, factor * q);
-    if (corrected) add_outer(M, rij, rij, q);
+    // (2 u_j - u_i) - u_i = 2 (u_j - u_i)
+    sums.add(u[j] - u[i], rij, r2, w, mirrored(j) ? 2.0 : 1.0);
   });
-  if (corrected) scale(M, 1.0 / kr.n0);
-  if (!corrected) {
-    for (int a = 0; a < D; ++a)
-      for (int b = 0; b < D; ++b) S(a, b) *= double(D) / kr.n0;
-    return S;
-  }
-  const Mat<D> C = corrective_matrix(M);
-  // sum du (x) (C r) = S C^T
-  Mat<D> G = Mat<D>::zero();
-  for (int a = 0; a < D; ++a)
-    for (int b = 0; b < D; ++b)
-      for (int k = 0; k < D; ++k) G(a, b) += S(a, k) * C(b, k) / kr.n0;
-  return G;
+  return sums.gradient(kr);
 }
 
 // Divergence. Plain: (d/n0) sum (u_j - u_i) . r_ij w / r^2. Corrected: the trace of the

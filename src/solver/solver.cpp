@@ -182,37 +182,33 @@ void Solver<D>::update_rheology() {
     return is_fluid(kind[j]) && surface[j] ? surface_overburden : std::max(p[j], 0.0);
   };
 
-  // Smoothed, non-negative rheology pressure p+ = sum p+_j w / sum w over the neighbours, so that
-  // the PPE's particle noise does not drive the viscosity.
-#pragma omp parallel for schedule(static, 1)
-  for (int b = 0; b < neighbors_.loop_blocks(); ++b)
-    for (const std::size_t i : neighbors_.block(b)) {
-      if (!is_fluid(kind[i])) {
-        p_plus[i] = std::max(p[i], 0.0);
-        continue;
-      }
-      double sw = 0.0, swp = 0.0;
-      nb.for_each(i, k_gradient_.re, pressure_carrier,
-                  [&](std::size_t j, const Vec<D>&, double, double w) {
-                    sw += w;
-                    swp += w * smoothing_pressure(j);
-                  });
-      p_plus[i] = sw > 0.0 ? swp / sw : smoothing_pressure(i);
-    }
-
-  // |gamma| sees the walls as the viscous term does (predict_velocity): mirrored, except the base
-  // under Coulomb friction, where the material may slip.
+  // In one pass over the pairs: the smoothed, non-negative rheology pressure p+ = sum p+_j w /
+  // sum w over the neighbours that carry pressure, so that the PPE's particle noise does not
+  // drive the viscosity, and the velocity gradient, for |gamma|. |gamma| sees the walls as the
+  // viscous term does (predict_velocity): mirrored, except the base under Coulomb friction,
+  // where the material may slip.
   const auto slips = coulomb_base();
   const auto no_slip_wall = [&](std::size_t j) { return !is_fluid(kind[j]) && !slips(j); };
 #pragma omp parallel for schedule(static, 1)
   for (int b = 0; b < neighbors_.loop_blocks(); ++b)
     for (const std::size_t i : neighbors_.block(b)) {
       if (!is_fluid(kind[i])) {
+        p_plus[i] = std::max(p[i], 0.0);
         shear_rate[i] = eta[i] = I[i] = mu[i] = phi[i] = tau_xy[i] = 0.0;
         continue;
       }
-      const Mat<D> G = velocity_gradient(nb, i, k_gradient_, u, s_.corrected_velocity_gradient,
-                                         all_neighbors, no_slip_wall);
+      double sw = 0.0, swp = 0.0;
+      VelocityGradientSums<D> gradient(s_.corrected_velocity_gradient);
+      nb.for_each(i, k_gradient_.re, all_neighbors,
+                  [&](std::size_t j, const Vec<D>& rij, double r2, double w) {
+                    if (pressure_carrier(j)) {
+                      sw += w;
+                      swp += w * smoothing_pressure(j);
+                    }
+                    gradient.add(u[j] - u[i], rij, r2, w, no_slip_wall(j) ? 2.0 : 1.0);
+                  });
+      p_plus[i] = sw > 0.0 ? swp / sw : smoothing_pressure(i);
+      const Mat<D> G = gradient.gradient(k_gradient_);
       const double rate = granmps::shear_rate(G);
       const RheologyState st = rheology_->evaluate(rate, p_plus[i]);
       shear_rate[i] = rate;
