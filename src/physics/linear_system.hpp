@@ -32,12 +32,6 @@ class RowValues {
     else
       double_[k] = v;
   }
-  void swap(int a, int b) const {
-    if (single_)
-      std::swap(single_[a], single_[b]);
-    else
-      std::swap(double_[a], double_[b]);
-  }
 
  private:
   float* single_;

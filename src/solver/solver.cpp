@@ -25,16 +25,6 @@ std::string where(const Vec<D>& x) {
   return s + ") m";
 }
 
-// Puts the diagonal entry (stored last) at its place among the ascending off-diagonal columns.
-inline void place_diagonal(int* col, const RowValues& val, int count) {
-  int k = count - 1;
-  while (k > 0 && col[k - 1] > col[k]) {
-    std::swap(col[k - 1], col[k]);
-    val.swap(k - 1, k);
-    --k;
-  }
-}
-
 inline double harmonic_mean(double a, double b) {
   // Equal viscosities (a Newtonian fluid, a granular layer at its cap) are the common case: their
   // mean is exact and costs no division.
@@ -254,13 +244,18 @@ void Solver<D>::fill_rows(Row&& row) {
       if (r < 0) continue;
       int* col = system_.columns(r);
       const RowValues val = system_.values(r);
-      int k = 0;
+      // The neighbours come in ascending order, and so do their rows (numbered in particle
+      // order): the diagonal's slot is left at the first column beyond r.
+      int k = 0, diagonal = -1;
       const auto add = [&](int c, double v) {
+        if (diagonal < 0 && c > r) diagonal = k++;
         col[k] = c;
         val.set(k++, v);
       };
-      add(r, row(i, r, add));
-      place_diagonal(col, val, k);
+      const double d = row(i, r, add);
+      if (diagonal < 0) diagonal = k;
+      col[diagonal] = r;
+      val.set(diagonal, d);
     }
 }
 

@@ -124,7 +124,7 @@ class Solver {
   std::string first_non_finite() const;
   // Fills the rows of system_ in parallel over the neighbour list's blocks: for each particle i
   // with a row r, diagonal = row(i, r, add), where add(column, value) appends an off-diagonal
-  // entry (in ascending column order); the diagonal then goes in its place.
+  // entry (in ascending column order), the diagonal in its place among them.
   template <typename Row>
   void fill_rows(Row&& row);
   // Numbers the unknowns of a system and sizes its rows (diagonal and unknown neighbours).
