@@ -9,6 +9,7 @@
 #include <cmath>
 #include <cstdio>
 #include <random>
+#include <utility>
 #include <vector>
 
 #include "core/particles.hpp"
@@ -359,6 +360,61 @@ TEST(Operators, CorrectedGradientExactOnJitteredParticles2D) {
     // re 2.1, 0.08 at 3.1); a mean above 1e-2 proves the correction is what makes it exact.
     EXPECT_GT(plain[0], 1e-2);
     EXPECT_GT(plain[1], 1e-3);
+  }
+}
+
+// The corrected pressure gradient with its stabilisation against the formula of operators.hpp
+// evaluated over every particle (brute force), for a quadratic pressure on jittered particles:
+// at the lattice's spacing (about 13 pairs within 2.1 l0, read from the first pass's buffer by
+// the stabilisation) and at a third of it (about 110 pairs, more than the buffer's 96: the list
+// is filtered again). The sums run over the same pairs in the same order, so the two agree to
+// round-off (kRoundOff relative to the gradient's scale); a pair dropped or counted twice, or a
+// stale residual, moves the stabilisation by a few percent of it.
+TEST(Operators, CorrectedPressureGradientMatchesItsFormula) {
+  for (const double spacing : {kL0, kL0 / 3.0}) {
+    SCOPED_TRACE(::testing::Message() << "spacing " << spacing);
+    const KernelRadius kr = lattice_reference(2, 2.1, kL0);
+    Lattice<2> lat(spacing == kL0 ? 20 : 60, spacing, 0.2, 777u, kListRadius);
+    const auto& x = lat.ps.position();
+    const std::size_t n = x.size();
+    std::vector<double> p(n);
+    for (std::size_t i = 0; i < n; ++i) p[i] = 1e3 * (x[i][0] * x[i][0] + 2.0 * x[i][1]);
+    const auto nb = lat.neighborhood();
+    const Box<2>& box = lat.list.box();
+    int checked = 0, largest = 0;
+    for (std::size_t i = 0; i < n; i += 7) {
+      Mat<2> M = Mat<2>::zero();
+      Vec<2> g = Vec<2>::zero(), asym = Vec<2>::zero();
+      std::vector<std::pair<std::size_t, Vec<2>>> pairs;
+      for (std::size_t j = 0; j < n; ++j) {
+        const Vec<2> rij = box.displacement(x[i], x[j]);
+        const double r2 = norm2(rij);
+        if (j == i || r2 >= kr.re * kr.re) continue;
+        const double q = (kr.re / std::sqrt(r2) - 1.0) / r2;
+        g += ((p[j] - p[i]) * q) * rij;
+        asym += q * rij;
+        add_outer(M, rij, rij, q);
+        pairs.emplace_back(j, rij);
+      }
+      scale(M, 1.0 / kr.n0);
+      const Mat<2> C = corrective_matrix(M);
+      Vec<2> cg = Vec<2>::zero();
+      for (int a = 0; a < 2; ++a)
+        for (int b = 0; b < 2; ++b) cg[a] += C(a, b) * g[b] / kr.n0;
+      double rmin = 0.0;
+      for (const auto& [j, rij] : pairs) rmin = std::min(rmin, p[j] - p[i] - dot(cg, rij));
+      const Vec<2> expected = cg - (2.0 * rmin / kr.n0) * asym;
+      const Vec<2> got = pressure_gradient(nb, i, kr, p, p, GradientForm::corrected, all_neighbors);
+      const double scale_of = norm(cg) + std::abs(2.0 * rmin / kr.n0) * norm(asym);
+      EXPECT_LT(norm(got - expected), kRoundOff * scale_of) << "particle " << i;
+      largest = std::max(largest, static_cast<int>(pairs.size()));
+      ++checked;
+    }
+    EXPECT_GT(checked, 50);
+    if (spacing == kL0)
+      EXPECT_LT(largest, 96);  // every particle took the buffer's path
+    else
+      EXPECT_GT(largest, 96);  // some took the second scan
   }
 }
 
