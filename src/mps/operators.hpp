@@ -169,8 +169,7 @@ Mat<D> corrective_matrix(const Neighborhood<D>& nb, std::size_t i, const KernelR
 inline constexpr auto no_neighbor = [](std::size_t) { return false; };
 
 // Velocity gradient G(a,b) = du_a/dx_b. Plain: (d/n0) sum (u_j - u_i) (x) r_ij w / r^2.
-// Corrected: (1/n0) sum (u_j - u_i) (x) (C r_ij) w / r^2. Its sums are gathered pair by pair, so
-// that a pass over the pairs that gathers other sums too (the rheology's) adds them on its way.
+// Corrected: (1/n0) sum (u_j - u_i) (x) (C r_ij) w / r^2, its sums gathered pair by pair.
 template <int D>
 class VelocityGradientSums {
  public:
@@ -204,15 +203,21 @@ class VelocityGradientSums {
   Mat<D> S_ = Mat<D>::zero(), M_ = Mat<D>::zero();
 };
 
+inline constexpr auto no_pair_sums = [](std::size_t, double) {};
+
 // Neighbours for which mirrored(j) holds (no-slip wall particles) carry the mirrored velocity
 // 2 u_j - u_i, as in the viscous term: the no-slip plane then lies on the wall face, half a
-// spacing from the first particle row, rather than on the wall particles' centres.
-template <int D, typename Keep, typename Mirrored = decltype(no_neighbor)&>
+// spacing from the first particle row, rather than on the wall particles' centres. also(j, w_ij)
+// is called for every pair first, so that a caller gathers its own sums over the same pairs in
+// the same pass (the rheology's p+).
+template <int D, typename Keep, typename Mirrored = decltype(no_neighbor)&,
+          typename Also = decltype(no_pair_sums)&>
 Mat<D> velocity_gradient(const Neighborhood<D>& nb, std::size_t i, const KernelRadius& kr,
                          const std::vector<Vec<D>>& u, bool corrected, Keep&& keep,
-                         Mirrored&& mirrored = no_neighbor) {
+                         Mirrored&& mirrored = no_neighbor, Also&& also = no_pair_sums) {
   VelocityGradientSums<D> sums(corrected);
   nb.for_each(i, kr.re, keep, [&](std::size_t j, const Vec<D>& rij, double r2, double w) {
+    also(j, w);
     // (2 u_j - u_i) - u_i = 2 (u_j - u_i)
     sums.add(u[j] - u[i], rij, r2, w, mirrored(j) ? 2.0 : 1.0);
   });

@@ -188,17 +188,13 @@ void Solver<D>::update_rheology() {
         continue;
       }
       double sw = 0.0, swp = 0.0;
-      VelocityGradientSums<D> gradient(s_.corrected_velocity_gradient);
-      nb.for_each(i, k_gradient_.re, all_neighbors,
-                  [&](std::size_t j, const Vec<D>& rij, double r2, double w) {
-                    if (pressure_carrier(j)) {
-                      sw += w;
-                      swp += w * smoothing_pressure(j);
-                    }
-                    gradient.add(u[j] - u[i], rij, r2, w, no_slip_wall(j) ? 2.0 : 1.0);
-                  });
+      const Mat<D> G = velocity_gradient(nb, i, k_gradient_, u, s_.corrected_velocity_gradient,
+                                         all_neighbors, no_slip_wall, [&](std::size_t j, double w) {
+                                           if (!pressure_carrier(j)) return;
+                                           sw += w;
+                                           swp += w * smoothing_pressure(j);
+                                         });
       p_plus[i] = sw > 0.0 ? swp / sw : smoothing_pressure(i);
-      const Mat<D> G = gradient.gradient(k_gradient_);
       const double rate = granmps::shear_rate(G);
       const RheologyState st = rheology_->evaluate(rate, p_plus[i]);
       shear_rate[i] = rate;
