@@ -303,6 +303,32 @@ TEST_P(Ppe, DeflationReachesTheToleranceInFewerIterations) {
   }
 }
 
+// The coarse factor's ordering is kept while the coarse matrix keeps its pattern and redone when
+// it changes (Deflation::build): coarse cells of 6, 10, then 6 spacings again (100, 36, 100
+// groups) on one system must each meet the tolerance on the true residual, and the repeated 6
+// give the first solve's iterate bit for bit (same pattern, same ordering, same factor).
+TEST_P(Ppe, DeflationFollowsAChangeOfCoarseCells) {
+  Assembled a;
+  constexpr int n = 60;
+  assemble(a, n, GetParam(), 1e-4, 18u);
+  const Eigen::VectorXd b = random_rhs(a.system.rows(), 9u);
+  constexpr double tol = 1e-8;
+  std::vector<Eigen::VectorXd> solutions;
+  for (int cell : {6, 10, 6}) {
+    SCOPED_TRACE(::testing::Message() << "cells of " << cell << " spacings");
+    const Groups groups = lattice_groups(a, n, cell);
+    a.system.coarse_group_of_row() = groups.of_row;
+    a.system.set_coarse_groups(groups.count, 2);
+    Eigen::VectorXd x = Eigen::VectorXd::Zero(b.size());
+    const SolveStats st = a.system.solve(b, x, tol, 20000, Preconditioner::jacobi);
+    EXPECT_TRUE(st.converged);
+    EXPECT_LE(true_residual(a.reference, b, x), kResidualFactor * tol);
+    solutions.push_back(x);
+  }
+  EXPECT_TRUE(solutions[2] == solutions[0]);
+  EXPECT_FALSE(solutions[1] == solutions[0]);  // the 36 groups did change the iterates
+}
+
 // The viscous prediction's interleaved columns, deflated: each column as a deflated solve of its
 // own, to the same tolerance.
 TEST_P(Ppe, DeflatedInterleavedColumnsMeetTheTolerance) {

@@ -44,6 +44,7 @@ struct Deflation {
   // column), and solved by the CG's threads themselves, each into its own buffers.
   Eigen::SparseMatrix<double> E;
   Eigen::SimplicialLLT<Eigen::SparseMatrix<double>, Eigen::Lower, Eigen::AMDOrdering<int>> llt;
+  std::vector<int> analysed_outer, analysed_inner;  // the pattern of E that llt was analysed for
   const int* l_outer = nullptr;
   const int* l_row = nullptr;
   const double* l_val = nullptr;
@@ -200,7 +201,18 @@ struct Deflation {
       }
     }
     e_outer[groups] = at;
-    llt.compute(E);
+    // The ordering and symbolic factor (AMD: a third of the factorisation's time) depend on E's
+    // pattern only, which changes when a coarse cell fills or empties: redone then.
+    const bool same_pattern =
+        analysed_outer.size() == static_cast<std::size_t>(groups) + 1 &&
+        std::equal(e_outer, e_outer + groups + 1, analysed_outer.begin()) &&
+        std::equal(e_inner, e_inner + at, analysed_inner.begin(), analysed_inner.end());
+    if (!same_pattern) {
+      llt.analyzePattern(E);
+      analysed_outer.assign(e_outer, e_outer + groups + 1);
+      analysed_inner.assign(e_inner, e_inner + at);
+    }
+    llt.factorize(E);
     if (llt.info() != Eigen::Success)
       throw std::runtime_error("deflation: the coarse matrix Z^T A Z is not positive definite");
     const auto& L = llt.matrixL().nestedExpression();

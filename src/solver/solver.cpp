@@ -54,7 +54,9 @@ double Solver<D>::max_fluid_speed() const {
   const auto& u = ps_.velocity();
   const auto& kind = ps_.kind();
   double umax = 0.0;
-  for (std::size_t i = 0; i < ps_.size(); ++i)
+  const std::size_t n = ps_.size();
+#pragma omp parallel for schedule(static) reduction(max : umax)
+  for (std::size_t i = 0; i < n; ++i)
     if (is_fluid(kind[i])) umax = std::max(umax, norm(u[i]));
   return umax;
 }
@@ -306,7 +308,7 @@ void Solver<D>::predict_velocity() {
   const std::size_t n = ps_.size();
   const double rho = s_.density;
   const double coef = 2.0 * D / (k_laplacian_.lambda * k_laplacian_.n0);
-  u_star_.assign(n, Vec<D>::zero());
+  u_star_.resize(n);  // every particle's is written below
 
   // Viscosity of the pair (i, j): harmonic mean between particles (Shakibaeinia & Jin 2012). A
   // wall particle counts twice, with the particle's own viscosity: it carries the mirrored
@@ -418,7 +420,9 @@ void Solver<D>::collide() {
   auto& x = ps_.position();
   const std::size_t n = ps_.size();
   const double e = s_.restitution;
-  scratch_.assign(u_star_.begin(), u_star_.end());
+  scratch_.resize(n);
+#pragma omp parallel for schedule(static)
+  for (std::size_t i = 0; i < n; ++i) scratch_[i] = u_star_[i];
   int hits = 0;
 #pragma omp parallel for schedule(static, 1) reduction(+ : hits)
   for (int b = 0; b < neighbors_.loop_blocks(); ++b)
@@ -775,25 +779,32 @@ void Solver<D>::check_state() const {
   // Every registered field of every fluid particle must be finite.
   if (const std::string bad = first_non_finite(); !bad.empty())
     throw StepFailure(fmt::format("non-finite {} at t = {:.6g} s", bad, time_));
+  // The first particle (lowest index) outside the domain, and the fastest one (the lowest index
+  // among equals): the same particles on any thread count.
+  const auto outside = [&](std::size_t i) {
+    for (int k = 0; k < D; ++k)
+      if (!s_.domain.periodic[k] && (x[i][k] < s_.domain.lo[k] || x[i][k] > s_.domain.hi[k]))
+        return true;
+    return false;
+  };
+  std::size_t first_out = n;
+  double umax = -1.0;
+#pragma omp parallel for schedule(static) reduction(min : first_out) reduction(max : umax)
   for (std::size_t i = 0; i < n; ++i) {
     if (!is_fluid(kind[i])) continue;
-    for (int k = 0; k < D; ++k) {
-      if (s_.domain.periodic[k]) continue;
-      if (x[i][k] < s_.domain.lo[k] || x[i][k] > s_.domain.hi[k])
-        throw StepFailure(
-            fmt::format("particle {} left the domain at {} at t = {:.6g} s (speed {:.3g} m/s)",
-                        id[i], where(x[i]), time_, norm(u[i])));
-    }
+    if (outside(i)) first_out = std::min(first_out, i);
+    umax = std::max(umax, norm(u[i]));
   }
+  if (first_out < n)
+    throw StepFailure(
+        fmt::format("particle {} left the domain at {} at t = {:.6g} s (speed {:.3g} m/s)",
+                    id[first_out], where(x[first_out]), time_, norm(u[first_out])));
   // A particle that crossed more than courant_limit spacings in the step: the step was too long
   // for the flow it produced.
   std::size_t fastest = n;
-  double umax = -1.0;
-  for (std::size_t i = 0; i < n; ++i)
-    if (is_fluid(kind[i]) && norm(u[i]) > umax) {
-      umax = norm(u[i]);
-      fastest = i;
-    }
+  if (umax >= 0.0)
+    for (std::size_t i = 0; i < n && fastest == n; ++i)
+      if (is_fluid(kind[i]) && norm(u[i]) == umax) fastest = i;
   if (fastest < n) {
     const double courant = umax * dt_ / s_.spacing;
     if (courant > s_.courant_limit)
