@@ -185,8 +185,9 @@ std::size_t lines_in(const fs::path& file) {
 // summary.json without the wall-clock figures, which differ between any two runs.
 nlohmann::json physics_of(const fs::path& summary) {
   nlohmann::json j = nlohmann::json::parse(slurp(summary));
-  for (const char* k : {"wall_seconds", "loop_wall_seconds", "particle_steps_per_second",
-                        "wall_seconds_per_simulated_second", "phase_wall_seconds"})
+  for (const char* k :
+       {"wall_seconds", "startup_seconds", "loop_wall_seconds", "particle_steps_per_second",
+        "wall_seconds_per_simulated_second", "phase_wall_seconds"})
     j.erase(k);
   return j;
 }

@@ -79,10 +79,10 @@ nlohmann::json run_one(const BenchRun& b, const fs::path& dir) {
   r["case"] = b.label;
   r["case_file"] = b.case_file.string();
   r["solver"] = b.solver;
-  for (const char* k :
-       {"particles", "fluid_particles", "threads", "steps", "simulated_seconds",
-        "loop_wall_seconds", "particle_steps_per_second", "wall_seconds_per_simulated_second",
-        "ppe_iterations_per_step", "viscosity_iterations_per_step"})
+  for (const char* k : {"particles", "fluid_particles", "threads", "steps", "simulated_seconds",
+                        "wall_seconds", "startup_seconds", "loop_wall_seconds",
+                        "particle_steps_per_second", "wall_seconds_per_simulated_second",
+                        "ppe_iterations_per_step", "viscosity_iterations_per_step"})
     r[k] = s[k];
   const double loop = s["loop_wall_seconds"].get<double>();
   const double best = *std::min_element(loops.begin(), loops.end());
@@ -131,7 +131,7 @@ void print_row(const nlohmann::json& r) {
       r["particle_steps_per_second_best"].get<double>(),
       r["wall_seconds_per_simulated_second"].get<double>(),
       r["ppe_iterations_per_step"].get<double>(), r["viscosity_iterations_per_step"].get<double>(),
-      r["loop_wall_seconds"].get<double>(), r["peak_memory_bytes_per_particle"].get<double>(),
+      r["wall_seconds"].get<double>(), r["peak_memory_bytes_per_particle"].get<double>(),
       pct("neighbors"), pct("rheology"), pct("viscosity"), pct("ppe_assembly"), pct("ppe_solve"),
       pct("correction"), pct("output"));
   std::fflush(stdout);
@@ -299,9 +299,11 @@ int run_bench(const BenchOptions& opt) {
       "threads {:.1f} GB/s before and {:.1f} GB/s after\n",
       threads, slowdown_before, slowdown_after, threads, bandwidth_before, bandwidth_after);
   fmt::print(
-      "Columns: p-steps/s = particle-steps per second (the run of median loop time of those "
-      "repeated, --repeat); best = the fastest run's; wall/sim = wall s per simulated s; PPE it "
-      "and visc it per step; B/part = peak resident memory per particle (bytes); the last seven: "
+      "Columns: p-steps/s = particle-steps per second of the time loop (the run of median loop "
+      "time of those repeated, --repeat; the set-up and the state at t = 0 are not steps); best "
+      "= the fastest run's; wall/sim = the loop's wall s per simulated s; PPE it and visc it per "
+      "step; wall s = the run's wall time, set-up included; B/part = peak resident memory per "
+      "particle (bytes); the last seven: "
       "share of the loop's wall time in neighbours, rheology, viscosity solve, PPE assembly, PPE "
       "solve, correction and output (%).\n");
   if (!opt.json_file.empty()) {

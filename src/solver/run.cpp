@@ -303,7 +303,8 @@ nlohmann::json run(const CaseParams& params, const RunOptions& opt, const fs::pa
     ++st.series_rows;
   };
 
-  const auto loop0 = Clock::now();
+  // The time loop's clock, started again below once the state at t = 0 is written.
+  auto loop0 = Clock::now();
   auto last_checkpoint = loop0;
   const auto save_checkpoint = [&]() {
     Checkpoint c;  // the run's state; the particle fields are streamed from ps
@@ -328,6 +329,13 @@ nlohmann::json run(const CaseParams& params, const RunOptions& opt, const fs::pa
     record(solver.dt());
     st.stop.add(0.0, fm.kinetic_energy);
   }
+  // The steps' clock (loop_wall_seconds, particle-steps per second) starts here. The set-up and
+  // the state at t = 0 (its first neighbour search, which sorts the particles and touches the
+  // lists' memory for the first time, its rheology, surface and first frame) count in
+  // startup_seconds: 7% of a 20-step run at 1.1e5 particles, which is not the cost of a step.
+  loop0 = Clock::now();
+  last_checkpoint = loop0;
+  const double startup_seconds = seconds_since(wall0);
 
   long steps_here = 0;
   std::string failure;
@@ -416,7 +424,9 @@ nlohmann::json run(const CaseParams& params, const RunOptions& opt, const fs::pa
   }
   progress.finish();
   const int signal = stop_signal.load();
+  const auto final_output0 = Clock::now();
   save_checkpoint();  // the end, the signal, or the last good state before a failure
+  st.phase_seconds[phase_count] += seconds_since(final_output0);
   if (!failure.empty()) {
     // The backup restored the state only: the number density, rheology and diagnostics are
     // computed again at it, so that the frame shows them for the same particles.
@@ -443,6 +453,7 @@ nlohmann::json run(const CaseParams& params, const RunOptions& opt, const fs::pa
   j["simulated_seconds"] = solver.time();
   j["wall_seconds"] = wall;
   j["loop_wall_seconds"] = loop_seconds;
+  j["startup_seconds"] = startup_seconds;
   j["particle_steps_per_second"] =
       loop_seconds > 0 ? double(ps.size()) * st.steps / loop_seconds : 0.0;
   j["wall_seconds_per_simulated_second"] = solver.time() > 0 ? loop_seconds / solver.time() : 0.0;
