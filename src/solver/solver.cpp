@@ -756,17 +756,25 @@ template <int D>
 void Solver<D>::remove_escaped() {
   const auto& x = ps_.position();
   const auto& kind = ps_.kind();
-  std::vector<std::uint32_t> keep;
-  keep.reserve(ps_.size());
-  for (std::size_t i = 0; i < ps_.size(); ++i) {
-    bool inside = true;
+  const std::size_t n = ps_.size();
+  const auto escaped = [&](std::size_t i) {
+    if (!is_fluid(kind[i])) return false;
     for (int k = 0; k < D; ++k)
-      if (!s_.domain.periodic[k])
-        inside = inside && x[i][k] >= s_.domain.lo[k] && x[i][k] <= s_.domain.hi[k];
-    if (inside || !is_fluid(kind[i])) keep.push_back(static_cast<std::uint32_t>(i));
-  }
-  stats_.escaped = static_cast<int>(ps_.size() - keep.size());
-  if (stats_.escaped > 0) ps_.permute(keep);
+      if (!s_.domain.periodic[k] && !(x[i][k] >= s_.domain.lo[k] && x[i][k] <= s_.domain.hi[k]))
+        return true;
+    return false;
+  };
+  // Counted first, in parallel: most steps remove nothing.
+  int count = 0;
+#pragma omp parallel for schedule(static) reduction(+ : count)
+  for (std::size_t i = 0; i < n; ++i) count += escaped(i) ? 1 : 0;
+  stats_.escaped = count;
+  if (count == 0) return;
+  std::vector<std::uint32_t> keep;
+  keep.reserve(n);
+  for (std::size_t i = 0; i < n; ++i)
+    if (!escaped(i)) keep.push_back(static_cast<std::uint32_t>(i));
+  ps_.permute(keep);
 }
 
 template <int D>
