@@ -572,13 +572,21 @@ void pcg(const CsrMatrix<T>& A, const double* inv_diag, Deflation* dfl, const do
         any = any || active[c];
       }
       if (!any || it + 1 == max_iter) break;
-      if (dfl) solve_coarse();
-      for (int i = lo; i < hi; ++i)
-        for (int c = 0; c < K; ++c)
-          if (active[c])
-            p[i * K + c] =
-                (Ichol ? z[i * K + c] : inv_diag[i] * r[i * K + c]) + beta[c] * p[i * K + c];
-      if (dfl) subtract_coarse(p);
+      const auto new_direction = [&](int i, int c) {
+        return (Ichol ? z[i * K + c] : inv_diag[i] * r[i * K + c]) + beta[c] * p[i * K + c];
+      };
+      if (dfl) {  // p = z + beta p - Z y, in one pass
+        solve_coarse();
+        for (int i = lo; i < hi; ++i) {
+          const double* yi = y + static_cast<std::size_t>(group[i]) * K;
+          for (int c = 0; c < K; ++c)
+            p[i * K + c] = active[c] ? new_direction(i, c) - yi[c] : p[i * K + c] - yi[c];
+        }
+      } else {
+        for (int i = lo; i < hi; ++i)
+          for (int c = 0; c < K; ++c)
+            if (active[c]) p[i * K + c] = new_direction(i, c);
+      }
 #pragma omp barrier  // the product reads p of other threads' rows
     }
     if (t == 0)
