@@ -67,11 +67,11 @@ std::pair<nlohmann::json, double> run_child(const BenchRun& b, const fs::path& o
   return {std::move(s), static_cast<double>(run.peak_memory_bytes)};
 }
 
-// Runs one case `b.repeat` times and returns its record: the speed figures and phase shares of
-// the run of median loop time, every run's loop time, the best, and the peak memory.
-nlohmann::json run_one(const BenchRun& b, const fs::path& dir) {
-  std::vector<std::pair<nlohmann::json, double>> runs;
-  for (int k = 0; k < b.repeat; ++k) runs.push_back(run_child(b, dir / b.label));
+using ChildRuns = std::vector<std::pair<nlohmann::json, double>>;
+
+// The record of one case from its runs: the speed figures and phase shares of the run of median
+// loop time, every run's loop time, the best, and the peak memory.
+nlohmann::json record_of(const BenchRun& b, const ChildRuns& runs) {
   std::vector<double> loops;
   for (const auto& run : runs) loops.push_back(run.first["loop_wall_seconds"].get<double>());
   const nlohmann::json& s = runs[median_run(loops)].first;
@@ -102,6 +102,13 @@ nlohmann::json run_one(const BenchRun& b, const fs::path& dir) {
   r["peak_memory_bytes"] = memory;
   r["peak_memory_bytes_per_particle"] = memory / s["particles"].get<double>();
   return r;
+}
+
+// Runs one case `b.repeat` times and returns its record.
+nlohmann::json run_one(const BenchRun& b, const fs::path& dir) {
+  ChildRuns runs;
+  for (int k = 0; k < b.repeat; ++k) runs.push_back(run_child(b, dir / b.label));
+  return record_of(b, runs);
 }
 
 // Least-squares slope of log y against log x.
@@ -234,11 +241,21 @@ int run_bench(const BenchOptions& opt) {
                       n >= 1e6 ? 1 : opt.repeat});
   // The thread speed-up at about 1e5 particles, with each solver (hypre's AMG runs on one
   // thread: Debian builds it without OpenMP).
+  // The 1- and 2-thread runs alternate, pair by pair, so that a change of the machine's state
+  // between them (the second core's share moves from minute to minute here) falls on both.
   const double n_speedup = opt.quick ? 1e4 : 1e5;
-  for (const auto& v : solver_variants())
+  std::vector<std::array<BenchRun, 2>> speedup_pairs;
+  for (const auto& v : solver_variants()) {
+    std::array<BenchRun, 2> pair;
     for (int t : {1, 2})
-      runs.push_back({fmt::format("speedup_N{:.0e}_t{}", n_speedup, t), dambreak,
-                      with(short_dambreak(n_speedup, 20), v), t, v.name, opt.repeat});
+      pair[static_cast<std::size_t>(t - 1)] = {fmt::format("speedup_N{:.0e}_t{}", n_speedup, t),
+                                               dambreak,
+                                               with(short_dambreak(n_speedup, 20), v),
+                                               t,
+                                               v.name,
+                                               opt.repeat};
+    speedup_pairs.push_back(pair);
+  }
 
   const fs::path dir = fs::temp_directory_path() / fmt::format("granmps_bench_{}", ::getpid());
   fs::create_directories(dir);
@@ -254,6 +271,24 @@ int run_bench(const BenchOptions& opt) {
     records.push_back(run_one(b, dir));
     print_row(records.back());
   }
+  // Per solver, the ratio of each pair's loop times (1 thread over 2).
+  std::vector<std::vector<double>> pair_ratios;
+  for (const auto& pair : speedup_pairs) {
+    std::array<ChildRuns, 2> runs_of;
+    std::vector<double> ratios;
+    for (int k = 0; k < opt.repeat; ++k) {
+      for (std::size_t t = 0; t < 2; ++t)
+        runs_of[t].push_back(run_child(pair[t], dir / pair[t].label));
+      const double t1 = runs_of[0].back().first["loop_wall_seconds"].get<double>();
+      const double t2 = runs_of[1].back().first["loop_wall_seconds"].get<double>();
+      ratios.push_back(t2 > 0.0 ? t1 / t2 : 0.0);
+    }
+    for (std::size_t t = 0; t < 2; ++t) {
+      records.push_back(record_of(pair[t], runs_of[t]));
+      print_row(records.back());
+    }
+    pair_ratios.push_back(ratios);
+  }
   fs::remove_all(dir);
 
   const double slowdown_after = concurrent_slowdown(threads);
@@ -265,7 +300,8 @@ int run_bench(const BenchOptions& opt) {
   derived["memory_bandwidth_gb_s_before"] = bandwidth_before;
   derived["memory_bandwidth_gb_s_after"] = bandwidth_after;
   std::string speedups, exponents;
-  for (const auto& v : solver_variants()) {
+  for (std::size_t vi = 0; vi < solver_variants().size(); ++vi) {
+    const SolverVariant& v = solver_variants()[vi];
     double t1 = 0, t2 = 0, best1 = 0, best2 = 0;
     std::vector<double> n, t;
     for (const auto& r : records) {
@@ -281,17 +317,24 @@ int run_bench(const BenchOptions& opt) {
         t.push_back(r["ppe_solve_seconds_per_step"].get<double>());
       }
     }
-    const double speedup = t2 > 0 ? t1 / t2 : 0.0, exponent = log_log_slope(n, t);
+    const std::vector<double>& ratios = pair_ratios[vi];
+    const double speedup = ratios[median_run(ratios)];
+    const double of_medians = t2 > 0 ? t1 / t2 : 0.0, exponent = log_log_slope(n, t);
     const double speedup_best = best2 > 0 ? best1 / best2 : 0.0;
     derived["speedup_1_to_2_threads_" + v.name] = speedup;
+    derived["speedup_1_to_2_threads_pairs_" + v.name] = ratios;
+    derived["speedup_1_to_2_threads_of_medians_" + v.name] = of_medians;
     derived["speedup_1_to_2_threads_best_" + v.name] = speedup_best;
     derived["ppe_solve_time_exponent_" + v.name] = exponent;
-    speedups += fmt::format("{}{:.2f}x, best {:.2f}x ({})", speedups.empty() ? "" : "; ", speedup,
-                            speedup_best, v.name);
+    speedups +=
+        fmt::format("{}{:.2f}x (medians' ratio {:.2f}x, best runs' {:.2f}x; {})",
+                    speedups.empty() ? "" : "; ", speedup, of_medians, speedup_best, v.name);
     exponents += fmt::format("{}{:.2f} ({})", exponents.empty() ? "" : ", ", exponent, v.name);
   }
-  fmt::print("\nspeed-up from 1 to 2 threads at N = {:.0e} (medians of {} runs): {}\n", n_speedup,
-             opt.repeat, speedups);
+  fmt::print(
+      "\nspeed-up from 1 to 2 threads at N = {:.0e} (the median of {} pairs' ratios, each pair's "
+      "runs back to back): {}\n",
+      n_speedup, opt.repeat, speedups);
   fmt::print("PPE solve time per step ~ N^p over the sweep: p = {}\n", exponents);
   fmt::print(
       "machine: {} copies of a compute loop run at once took {:.2f}x its time alone before the "

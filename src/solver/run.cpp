@@ -424,16 +424,18 @@ nlohmann::json run(const CaseParams& params, const RunOptions& opt, const fs::pa
   }
   progress.finish();
   const int signal = stop_signal.load();
-  const auto final_output0 = Clock::now();
+  // The loop ends before the final checkpoint, as it starts after the state at t = 0: the
+  // checkpoint's time (final_checkpoint_seconds) is in wall_seconds.
+  const double loop_seconds = st.loop_seconds + seconds_since(loop0);
+  const auto final_checkpoint0 = Clock::now();
   save_checkpoint();  // the end, the signal, or the last good state before a failure
-  st.phase_seconds[phase_count] += seconds_since(final_output0);
+  const double final_checkpoint_seconds = seconds_since(final_checkpoint0);
   if (!failure.empty()) {
     // The backup restored the state only: the number density, rheology and diagnostics are
     // computed again at it, so that the frame shows them for the same particles.
     solver.refresh_diagnostics();
     write_vtu(dir / "failed_state.vtu", ps, solver.time());
   }
-  const double loop_seconds = st.loop_seconds + seconds_since(loop0);
   const double wall = st.wall_seconds + seconds_since(wall0);
 
   nlohmann::json j;
@@ -454,6 +456,7 @@ nlohmann::json run(const CaseParams& params, const RunOptions& opt, const fs::pa
   j["wall_seconds"] = wall;
   j["loop_wall_seconds"] = loop_seconds;
   j["startup_seconds"] = startup_seconds;
+  j["final_checkpoint_seconds"] = final_checkpoint_seconds;
   j["particle_steps_per_second"] =
       loop_seconds > 0 ? double(ps.size()) * st.steps / loop_seconds : 0.0;
   j["wall_seconds_per_simulated_second"] = solver.time() > 0 ? loop_seconds / solver.time() : 0.0;
