@@ -89,7 +89,7 @@ Vec<D> pressure_gradient(const Neighborhood<D>& nb, std::size_t i, const KernelR
     int kept = 0;
     bool all_kept = true;
     nb.for_each(i, kr.re, keep, [&](std::size_t j, const Vec<D>& rij, double r2, double w) {
-      const double q = w / r2;  // one division a pair: the pass is bound by them
+      const double q = w / r2;
       g += ((p[j] - p[i]) * q) * rij;
       asym += q * rij;
       add_outer(M, rij, rij, q);
