@@ -36,6 +36,12 @@ struct Box {
     }
     return d;
   }
+  // Whether x lies in the box along every non-periodic axis (a NaN coordinate does not).
+  bool contains(const Vec<D>& x) const {
+    for (int k = 0; k < D; ++k)
+      if (!periodic[k] && !(x[k] >= lo[k] && x[k] <= hi[k])) return false;
+    return true;
+  }
   // Maps a position back into the period along periodic axes.
   void wrap(Vec<D>& x) const {
     for (int k = 0; k < D; ++k) {

@@ -758,11 +758,7 @@ void Solver<D>::remove_escaped() {
   const auto& kind = ps_.kind();
   const std::size_t n = ps_.size();
   const auto escaped = [&](std::size_t i) {
-    if (!is_fluid(kind[i])) return false;
-    for (int k = 0; k < D; ++k)
-      if (!s_.domain.periodic[k] && !(x[i][k] >= s_.domain.lo[k] && x[i][k] <= s_.domain.hi[k]))
-        return true;
-    return false;
+    return is_fluid(kind[i]) && !s_.domain.contains(x[i]);
   };
   // Counted first, in parallel: most steps remove nothing.
   int count = 0;
@@ -789,18 +785,12 @@ void Solver<D>::check_state() const {
     throw StepFailure(fmt::format("non-finite {} at t = {:.6g} s", bad, time_));
   // The first particle (lowest index) outside the domain, and the fastest one (the lowest index
   // among equals): the same particles on any thread count.
-  const auto outside = [&](std::size_t i) {
-    for (int k = 0; k < D; ++k)
-      if (!s_.domain.periodic[k] && (x[i][k] < s_.domain.lo[k] || x[i][k] > s_.domain.hi[k]))
-        return true;
-    return false;
-  };
   std::size_t first_out = n;
   double umax = -1.0;
 #pragma omp parallel for schedule(static) reduction(min : first_out) reduction(max : umax)
   for (std::size_t i = 0; i < n; ++i) {
     if (!is_fluid(kind[i])) continue;
-    if (outside(i)) first_out = std::min(first_out, i);
+    if (!s_.domain.contains(x[i])) first_out = std::min(first_out, i);
     umax = std::max(umax, norm(u[i]));
   }
   if (first_out < n)
