@@ -1,5 +1,6 @@
 // The connected components of a matrix's graph (physics/clusters.hpp), which the PPE uses to find
-// clusters of unknowns that touch no surface particle, against a breadth-first search.
+// clusters of unknowns that touch no surface particle, against a breadth-first search; and the
+// quick test that every component holds a marked row, which must never claim it wrongly.
 #include <gtest/gtest.h>
 #include <omp.h>
 
@@ -14,12 +15,12 @@ namespace granmps {
 namespace {
 
 // A symmetric pattern in CSR (diagonal included) over `rows` rows: chains of random length with
-// random extra couplings inside each chain, the chains' rows shuffled among the row numbers so
-// that components interleave and straddle the threads' blocks.
+// random extra couplings inside each chain (of shortest_chain to 40 rows), the chains' rows
+// shuffled among the row numbers so that components interleave and straddle the threads' blocks.
 struct Pattern {
   std::vector<int> outer, inner;
 };
-Pattern random_pattern(int rows, unsigned seed) {
+Pattern random_pattern(int rows, unsigned seed, int shortest_chain = 1) {
   std::mt19937 rng(seed);
   std::vector<int> perm(static_cast<std::size_t>(rows));
   for (int r = 0; r < rows; ++r) perm[static_cast<std::size_t>(r)] = r;
@@ -29,7 +30,7 @@ Pattern random_pattern(int rows, unsigned seed) {
     adj[static_cast<std::size_t>(a)].push_back(b);
     adj[static_cast<std::size_t>(b)].push_back(a);
   };
-  std::uniform_int_distribution<int> length(1, 40);
+  std::uniform_int_distribution<int> length(shortest_chain, 40);
   for (int at = 0; at < rows;) {
     const int len = std::min(length(rng), rows - at);
     for (int k = 1; k < len; ++k)
@@ -98,6 +99,80 @@ TEST(Clusters, LabelsEqualBreadthFirstSearch) {
   std::vector<int> label, work;
   label_components(10, diagonal.outer.data(), diagonal.inner.data(), label, work);
   for (int r = 0; r < 10; ++r) EXPECT_EQ(label[static_cast<std::size_t>(r)], r);
+}
+
+// The quick test is sufficient: whenever it says that every component holds a marked row, the
+// breadth-first search agrees. Random patterns (rows shuffled, so that the forest of lowest
+// couplings is fragmented; no isolated rows, which no test could mistake) with marks at random
+// rows; the mark rates give instances with an
+// unmarked component and instances without, and the test must settle some of the latter.
+TEST(Clusters, EveryTreeMarkedNeverClaimsAnUnmarkedComponent) {
+  int claimed = 0, unmarked_instances = 0;
+  std::vector<int> root, open;
+  for (unsigned seed = 0; seed < 60; ++seed) {
+    const int rows = 3000;
+    const Pattern p = random_pattern(rows, 101u + seed, 2);
+    const std::vector<int> label = bfs_labels(p, rows);
+    std::mt19937 rng(7u + seed);
+    std::bernoulli_distribution mark_rate(seed % 3 == 0 ? 0.02 : 0.9);
+    std::vector<char> marked(static_cast<std::size_t>(rows));
+    std::vector<char> component_marked(static_cast<std::size_t>(rows), 0);
+    for (int r = 0; r < rows; ++r) {
+      marked[static_cast<std::size_t>(r)] = mark_rate(rng) ? 1 : 0;
+      if (marked[static_cast<std::size_t>(r)])
+        component_marked[static_cast<std::size_t>(label[static_cast<std::size_t>(r)])] = 1;
+    }
+    bool all_marked = true;
+    for (int r = 0; r < rows; ++r)
+      all_marked = all_marked &&
+                   component_marked[static_cast<std::size_t>(label[static_cast<std::size_t>(r)])];
+    const bool claim = every_tree_marked(rows, p.outer.data(), p.inner.data(), marked, root, open);
+    if (claim) {
+      EXPECT_TRUE(all_marked) << "seed " << seed;
+      ++claimed;
+    }
+    unmarked_instances += all_marked ? 0 : 1;
+  }
+  EXPECT_GT(claimed, 0);
+  EXPECT_GT(unmarked_instances, 0);
+}
+
+// The cases the PPE meets: a 2D grid of 40 x 30 rows numbered in row order with the 9-point
+// couplings (one tree, rooted at row 0) holds one mark anywhere: settled. Row 1 coupled to row 2
+// only, row 2 to rows 0 and 1: row 1 is a root of its own (no lower neighbour), which couples
+// upwards into the tree of row 0: settled by a mark at row 0 alone. Without any mark, or with a
+// second component of two rows and no mark, not settled.
+TEST(Clusters, EveryTreeMarkedSettlesGridsAndRootsThatCoupleUpwards) {
+  const auto grid = [](int nx, int ny) {
+    Pattern p;
+    p.outer.push_back(0);
+    for (int y = 0; y < ny; ++y)
+      for (int x = 0; x < nx; ++x) {
+        for (int dy = -1; dy <= 1; ++dy)
+          for (int dx = -1; dx <= 1; ++dx)
+            if (x + dx >= 0 && x + dx < nx && y + dy >= 0 && y + dy < ny)
+              p.inner.push_back((y + dy) * nx + x + dx);
+        p.outer.push_back(static_cast<int>(p.inner.size()));
+      }
+    return p;
+  };
+  std::vector<int> root, open;
+  const Pattern g = grid(40, 30);
+  for (const int at : {0, 611, 1199}) {
+    std::vector<char> marked(1200, 0);
+    marked[static_cast<std::size_t>(at)] = 1;
+    EXPECT_TRUE(every_tree_marked(1200, g.outer.data(), g.inner.data(), marked, root, open)) << at;
+  }
+  EXPECT_FALSE(every_tree_marked(1200, g.outer.data(), g.inner.data(), std::vector<char>(1200, 0),
+                                 root, open));
+
+  Pattern upward;  // rows 0-2 as above, then rows 3-4 coupled to each other
+  upward.outer = {0, 2, 4, 7, 9, 11};
+  upward.inner = {0, 2, 1, 2, 0, 1, 2, 3, 4, 3, 4};
+  std::vector<char> marked = {1, 0, 0, 1, 0};
+  EXPECT_TRUE(every_tree_marked(5, upward.outer.data(), upward.inner.data(), marked, root, open));
+  marked[3] = 0;
+  EXPECT_FALSE(every_tree_marked(5, upward.outer.data(), upward.inner.data(), marked, root, open));
 }
 
 }  // namespace

@@ -66,4 +66,49 @@ void label_components(int rows, const int* outer, const int* inner, std::vector<
   }
 }
 
+bool every_tree_marked(int rows, const int* outer, const int* inner,
+                       const std::vector<char>& marked, std::vector<int>& root,
+                       std::vector<int>& open) {
+  // root[r]: the root of r's tree for a row that links down; for a root, -1 while its tree holds
+  // no marked row, -2 once it does. Rows link to lower rows, so one pass in ascending order
+  // finds each row's parent settled.
+  constexpr int unmarked = -1, has_mark = -2;
+  root.resize(static_cast<std::size_t>(rows));
+  for (int r = 0; r < rows; ++r) {
+    const int lowest = outer[r] < outer[r + 1] ? inner[outer[r]] : r;
+    const bool mark = marked[static_cast<std::size_t>(r)] != 0;
+    if (lowest < r) {
+      const int above = root[static_cast<std::size_t>(lowest)];
+      const int top = above >= 0 ? above : lowest;
+      root[static_cast<std::size_t>(r)] = top;
+      if (mark) root[static_cast<std::size_t>(top)] = has_mark;
+    } else {
+      root[static_cast<std::size_t>(r)] = mark ? has_mark : unmarked;
+    }
+  }
+  // A root links to no lower row, but it may couple to a higher row of another tree: a tree
+  // whose root couples to a row of a marked tree lies in that tree's component, so it is marked
+  // too (in rounds, as a mark can pass along several such couplings).
+  const auto tree_of = [&](int r) {
+    const int above = root[static_cast<std::size_t>(r)];
+    return above >= 0 ? above : r;
+  };
+  open.clear();
+  for (int r = 0; r < rows; ++r)
+    if (root[static_cast<std::size_t>(r)] == unmarked) open.push_back(r);
+  for (bool changed = true; changed && !open.empty();) {
+    changed = false;
+    std::erase_if(open, [&](int r) {
+      for (int k = outer[r]; k < outer[r + 1]; ++k)
+        if (root[static_cast<std::size_t>(tree_of(inner[k]))] == has_mark) {
+          root[static_cast<std::size_t>(r)] = has_mark;
+          changed = true;
+          return true;
+        }
+      return false;
+    });
+  }
+  return open.empty();
+}
+
 }  // namespace granmps

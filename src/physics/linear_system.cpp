@@ -29,6 +29,23 @@ std::pair<int, int> rows_of_thread(const int* outer, int n, int t, int nt) {
   return {first_row_at(t), t + 1 == nt ? n : first_row_at(t + 1)};
 }
 
+// sum_k a[k] v[col[k]] over k0 <= k < k1 for K interleaved columns of v, in four interleaved
+// parts: a row's multiply-adds then form four short dependency chains instead of one long one
+// (the triangular solves are a recurrence from row to row, and wait on each row's sum).
+template <int K, typename T>
+std::array<double, K> row_dot(const T* a, const int* col, int k0, int k1, const double* v) {
+  std::array<std::array<double, K>, 4> part{};
+  int k = k0;
+  for (; k + 3 < k1; k += 4)
+    for (int h = 0; h < 4; ++h)
+      for (int c = 0; c < K; ++c) part[h][c] += a[k + h] * v[col[k + h] * K + c];
+  for (; k < k1; ++k)
+    for (int c = 0; c < K; ++c) part[0][c] += a[k] * v[col[k] * K + c];
+  std::array<double, K> s;
+  for (int c = 0; c < K; ++c) s[c] = (part[0][c] + part[1][c]) + (part[2][c] + part[3][c]);
+  return s;
+}
+
 }  // namespace
 
 // The coarse space of deflated CG: the columns of Z are the indicator vectors of groups of rows.
@@ -49,6 +66,7 @@ struct Deflation {
   const int* l_row = nullptr;
   const double* l_val = nullptr;
   const int* perm = nullptr;
+  std::vector<double> l_inv_diag;  // 1 / L_jj
   // Per thread: the entries of A Z of its rows [first_row, end_row) (the CG's rows of the same
   // thread: rows_of_thread), which start at az_outer[first_row] = base, and its partial sums of E
   // in `slots` (column, value) pairs per group (column -1: free). A Z stays in the parts: one
@@ -220,6 +238,9 @@ struct Deflation {
     l_row = L.innerIndexPtr();
     l_val = L.valuePtr();
     perm = llt.permutationP().indices().data();
+    l_inv_diag.resize(static_cast<std::size_t>(groups));
+    for (int j = 0; j < groups; ++j)
+      l_inv_diag[static_cast<std::size_t>(j)] = 1.0 / l_val[l_outer[j]];
   }
 
   // y = E^-1 s for K interleaved columns; t is a work vector of the same size.
@@ -228,18 +249,18 @@ struct Deflation {
     const int m = groups;
     for (int g = 0; g < m; ++g)
       for (int c = 0; c < K; ++c) t[perm[g] * K + c] = s[g * K + c];
+    // Both solves are recurrences from column to column: the diagonal is applied by a product
+    // with its stored inverse, and the sums of L^T's rows run in row_dot's four parts, so that
+    // neither a division nor one long chain of multiply-adds sits on the recurrence.
     for (int j = 0; j < m; ++j) {  // L u = t, column by column
-      const double d = l_val[l_outer[j]];
-      for (int c = 0; c < K; ++c) t[j * K + c] /= d;
+      for (int c = 0; c < K; ++c) t[j * K + c] *= l_inv_diag[static_cast<std::size_t>(j)];
       for (int k = l_outer[j] + 1; k < l_outer[j + 1]; ++k)
         for (int c = 0; c < K; ++c) t[l_row[k] * K + c] -= l_val[k] * t[j * K + c];
     }
     for (int j = m - 1; j >= 0; --j) {  // L^T v = u
-      std::array<double, K> sum{};
-      for (int k = l_outer[j] + 1; k < l_outer[j + 1]; ++k)
-        for (int c = 0; c < K; ++c) sum[c] += l_val[k] * t[l_row[k] * K + c];
-      const double d = l_val[l_outer[j]];
-      for (int c = 0; c < K; ++c) t[j * K + c] = (t[j * K + c] - sum[c]) / d;
+      const auto sum = row_dot<K>(l_val, l_row, l_outer[j] + 1, l_outer[j + 1], t);
+      for (int c = 0; c < K; ++c)
+        t[j * K + c] = (t[j * K + c] - sum[c]) * l_inv_diag[static_cast<std::size_t>(j)];
     }
     for (int g = 0; g < m; ++g)
       for (int c = 0; c < K; ++c) y[g * K + c] = t[perm[g] * K + c];
@@ -265,23 +286,6 @@ void ensure_mpi() {
       MPI_Finalize();
     }
   });
-}
-
-// sum_k a[k] v[col[k]] over k0 <= k < k1 for K interleaved columns of v, in four interleaved
-// parts: a row's multiply-adds then form four short dependency chains instead of one long one
-// (the triangular solves are a recurrence from row to row, and wait on each row's sum).
-template <int K, typename T>
-std::array<double, K> row_dot(const T* a, const int* col, int k0, int k1, const double* v) {
-  std::array<std::array<double, K>, 4> part{};
-  int k = k0;
-  for (; k + 3 < k1; k += 4)
-    for (int h = 0; h < 4; ++h)
-      for (int c = 0; c < K; ++c) part[h][c] += a[k + h] * v[col[k + h] * K + c];
-  for (; k < k1; ++k)
-    for (int c = 0; c < K; ++c) part[0][c] += a[k] * v[col[k] * K + c];
-  std::array<double, K> s;
-  for (int c = 0; c < K; ++c) s[c] = (part[0][c] + part[1][c]) + (part[2][c] + part[3][c]);
-  return s;
 }
 
 // The incomplete Cholesky factor IC(0) of the diagonal block [lo, hi) of A: L has the pattern of

@@ -548,6 +548,11 @@ void Solver<D>::solve_pressure() {
   // (the first such row) to p = 0, then assemble again (rare: a closed pocket of material).
   const auto pin_ungrounded_clusters = [&] {
     const int rows = system_.rows();
+    // Most steps: every cluster is shown to touch the surface at a fraction of the labelling's
+    // cost.
+    if (every_tree_marked(rows, system_.outer(), system_.inner(), grounded_, cluster_work_,
+                          cluster_of_row_))
+      return false;
     std::vector<int>& cluster = cluster_of_row_;
     label_components(rows, system_.outer(), system_.inner(), cluster, cluster_work_);
     // Per cluster, at its lowest row: grounded, not seen yet, or the particle to pin so far.
