@@ -22,11 +22,16 @@ struct Neighborhood {
   template <typename Keep, typename Visit>
   void for_each(std::size_t i, double re, Keep&& keep, Visit&& visit) const {
     const double re2 = re * re;
-    const Box<D>& box = list.box();
+    // Local copies of the box, the positions' address and x_i: the visits store through
+    // pointers (a char store may alias anything), which otherwise makes the compiler load them
+    // again for every candidate.
+    const Box<D> box = list.box();
+    const Vec<D>* xs = x.data();
+    const Vec<D> xi = xs[i];
     for (const std::int32_t *it = list.begin(i), *last = list.end(i); it != last; ++it) {
       const auto j = static_cast<std::size_t>(*it);
       if (!keep(j)) continue;
-      const Vec<D> rij = box.displacement(x[i], x[j]);
+      const Vec<D> rij = box.displacement(xi, xs[j]);
       const double r2 = norm2(rij);
       if (r2 >= re2) continue;
       const double r = std::sqrt(r2);
