@@ -145,11 +145,16 @@ struct Deflation {
       std::array<double, max_slots> v;
       for (int r = lo; r < hi && !overflow; ++r) {
         // Row r's (group, sum) pairs, gathered in small arrays. Columns come in particle order,
-        // sorted by cell, so a column's group is most often the previous column's.
+        // sorted by cell, so a column's group is most often the previous column's: a run of
+        // columns in one group is summed in a register and added to its group's sum when the
+        // group changes (adding each entry to the array waited on the store of the last one).
         int c = 0, e = 0;
+        double run = 0.0;
         for (int k = outer[r]; k < outer[r + 1]; ++k) {
           const int h = group[static_cast<std::size_t>(col[k])];
           if (c == 0 || g[e] != h) {
+            if (c > 0) v[e] += run;
+            run = 0.0;
             e = 0;
             while (e < c && g[e] != h) ++e;
             if (e == c) {
@@ -161,8 +166,9 @@ struct Deflation {
               v[c++] = 0.0;
             }
           }
-          v[e] += val[k];
+          run += val[k];
         }
+        if (c > 0 && !overflow) v[e] += run;
         az_outer[static_cast<std::size_t>(r) + 1] = c;
         const auto row_slots = static_cast<std::size_t>(group[static_cast<std::size_t>(r)]) *
                                static_cast<std::size_t>(slots);
