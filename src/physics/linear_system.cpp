@@ -368,7 +368,8 @@ void apply_block_factor(const int* col, const int* first, const int* diag, const
 // updates of x and r with the preconditioner and r . z and r . r (with Jacobi z = D^-1 r is never
 // stored): three barriers per iteration. Partial sums are added in thread order, so the result
 // is the same on every run with the same thread count. Column c stops at |b_c - A x_c| <= tol
-// |b_c| (the recursive residual, as in Eigen's CG).
+// |b_c| (the recursive residual, as in Eigen's CG). residual_given: work already starts with
+// r = b - A x (SpdSystem::deflation_for computed it).
 //
 // Deflated CG (Saad, Yeung, Erhel & Guyomarc'h 2000, Algorithm 3.1 with a preconditioner): the
 // start is corrected by x += Z E^-1 Z^T r, so that Z^T r = 0, and every direction by
@@ -378,7 +379,7 @@ void apply_block_factor(const int* col, const int* first, const int* diag, const
 template <int K, bool Ichol, typename T>
 void pcg(const CsrMatrix<T>& A, const double* inv_diag, Deflation* dfl, const double* b, double* x,
          double tol, int max_iter, std::vector<double>& work, std::vector<int>& iwork,
-         SolveStats* stats) {
+         bool residual_given, SolveStats* stats) {
   const int n = static_cast<int>(A.rows());
   const int* outer = A.outerIndexPtr();
   const int* col = A.innerIndexPtr();
@@ -469,12 +470,14 @@ void pcg(const CsrMatrix<T>& A, const double* inv_diag, Deflation* dfl, const do
       for (int i = lo; i < hi; ++i) w[i] = 0.0;
       factor_block(outer, col, val, lo, hi, first, diag, last, cursor, L, w);
     }
-    // r = b - A x, p = z = M^-1 r; partials of b . b, r . z and r . r.
+    // r = b - A x (unless given: the first len entries of work), p = z = M^-1 r; partials of
+    // b . b, r . z and r . r.
     std::array<double, K> sb{}, srz{}, srr{};
-    for (int i = lo; i < hi; ++i) {
-      const auto ax = row_dot<K>(val, col, outer[i], outer[i + 1], x);
-      for (int c = 0; c < K; ++c) r[i * K + c] = b[i * K + c] - ax[c];
-    }
+    if (!residual_given)
+      for (int i = lo; i < hi; ++i) {
+        const auto ax = row_dot<K>(val, col, outer[i], outer[i + 1], x);
+        for (int c = 0; c < K; ++c) r[i * K + c] = b[i * K + c] - ax[c];
+      }
     if (dfl) {  // x += Z E^-1 Z^T r, r -= A Z E^-1 Z^T r
       zero_coarse_part();
       for (int i = lo; i < hi; ++i)
@@ -812,14 +815,22 @@ void SpdSystem::prepare(Preconditioner pc) {
 }
 
 template <int K>
-Deflation* SpdSystem::deflation_for(const double* b, const double* x, double tolerance) {
+Deflation* SpdSystem::deflation_for(const double* b, const double* x, double tolerance,
+                                    bool& residual_given) {
+  residual_given = false;
   if (!deflate_) return nullptr;
   if (deflation_built_) return deflation_.get();
   // A warm start that already meets the tolerance in every column (the viscous prediction of
   // water, step after step) needs no coarse space, which costs about ten products to build.
+  // The residual is left at the start of work_, where the CG takes it up instead of computing
+  // it again (a product per solve).
   const int n = rows();
   const int* outer = this->outer();
   const int* col = inner();
+  const auto len = static_cast<std::size_t>(K) * static_cast<std::size_t>(n);
+  if (work_.size() < len) work_.resize(len);
+  double* r = work_.data();
+  residual_given = true;
   // Partial sums per thread, added in thread order: the same decision on every run.
   std::vector<std::array<double, 2 * K>> part(static_cast<std::size_t>(omp_get_max_threads()));
   with_matrix([&](const auto& A) {
@@ -831,8 +842,9 @@ Deflation* SpdSystem::deflation_for(const double* b, const double* x, double tol
       for (int i = 0; i < n; ++i) {
         const auto ax = row_dot<K>(val, col, outer[i], outer[i + 1], x);
         for (int c = 0; c < K; ++c) {
-          const double r = b[i * K + c] - ax[c];
-          sums[c] += r * r;
+          const double ri = b[i * K + c] - ax[c];
+          r[i * K + c] = ri;
+          sums[c] += ri * ri;
           sums[K + c] += b[i * K + c] * b[i * K + c];
         }
       }
@@ -863,13 +875,14 @@ SolveStats SpdSystem::solve_prepared(const Eigen::VectorXd& b, Eigen::VectorXd& 
     return st;
   }
   if (prepared_ == Preconditioner::amg) return amg_->solve(b, x, tolerance, max_iter);
-  Deflation* dfl = deflation_for<1>(b.data(), x.data(), tolerance);
+  bool residual_given = false;
+  Deflation* dfl = deflation_for<1>(b.data(), x.data(), tolerance, residual_given);
   with_matrix([&](const auto& A) {
     using T = typename std::decay_t<decltype(A)>::Scalar;
     (prepared_ == Preconditioner::ichol ? pcg<1, true, T>
                                         : pcg<1, false, T>)(A, inverse_diagonal_.data(), dfl,
                                                             b.data(), x.data(), tolerance, max_iter,
-                                                            work_, iwork_, &st);
+                                                            work_, iwork_, residual_given, &st);
   });
   return st;
 }
@@ -882,13 +895,14 @@ std::array<SolveStats, K> SpdSystem::solve_prepared_interleaved(const std::vecto
   const auto n = static_cast<std::size_t>(rows());
   if (n == 0) return st;
   if (prepared_ != Preconditioner::amg) {
-    Deflation* dfl = deflation_for<K>(b.data(), x.data(), tolerance);
+    bool residual_given = false;
+    Deflation* dfl = deflation_for<K>(b.data(), x.data(), tolerance, residual_given);
     with_matrix([&](const auto& A) {
       using T = typename std::decay_t<decltype(A)>::Scalar;
-      (prepared_ == Preconditioner::ichol ? pcg<K, true, T>
-                                          : pcg<K, false, T>)(A, inverse_diagonal_.data(), dfl,
-                                                              b.data(), x.data(), tolerance,
-                                                              max_iter, work_, iwork_, st.data());
+      (prepared_ == Preconditioner::ichol
+           ? pcg<K, true, T>
+           : pcg<K, false, T>)(A, inverse_diagonal_.data(), dfl, b.data(), x.data(), tolerance,
+                               max_iter, work_, iwork_, residual_given, st.data());
     });
     return st;
   }

@@ -123,9 +123,11 @@ class SpdSystem {
   bool deflate_ = false;          // deflation prepared for the current matrix
   bool deflation_built_ = false;  // and its coarse space built
   // The coarse space for a solve from x, built on first need; null where the start already
-  // meets the tolerance or there is no deflation.
+  // meets the tolerance or there is no deflation. residual_given: whether it left b - A x at
+  // the start of work_ (it computes it to decide).
   template <int K>
-  Deflation* deflation_for(const double* b, const double* x, double tolerance);
+  Deflation* deflation_for(const double* b, const double* x, double tolerance,
+                           bool& residual_given);
 };
 
 }  // namespace granmps
