@@ -6,6 +6,9 @@
 #include <array>
 #include <cstdint>
 #include <vector>
+#if defined(__AVX2__)
+#include <immintrin.h>
+#endif
 
 #include "core/vec.hpp"
 #include "mps/kernel.hpp"
@@ -18,7 +21,8 @@ struct Neighborhood {
   const NeighborList<D>& list;
   const std::vector<Vec<D>>& x;
 
-  // Calls visit(j, r_ij vector, |r_ij|^2, w_ij) for every neighbour j within re that keep(j).
+  // Calls visit(j, r_ij vector, |r_ij|^2, w_ij) for every neighbour j within re that keep(j),
+  // in list order.
   template <typename Keep, typename Visit>
   void for_each(std::size_t i, double re, Keep&& keep, Visit&& visit) const {
     const double re2 = re * re;
@@ -28,7 +32,39 @@ struct Neighborhood {
     const Box<D> box = list.box();
     const Vec<D>* xs = x.data();
     const Vec<D> xi = xs[i];
-    for (const std::int32_t *it = list.begin(i), *last = list.end(i); it != last; ++it) {
+    const std::int32_t* it = list.begin(i);
+    const std::int32_t* const last = list.end(i);
+#if defined(__AVX2__)
+    // Four candidates at a time: their distances and weights in vectors, then the visits one by
+    // one. A square root and a division per pair bound the scalar loop (one unit does both); in
+    // vectors of four they cost about a quarter. The same operations lane by lane (IEEE square
+    // root and division are exact to the rounding), so the same weights, bit for bit.
+    using v4d = double __attribute__((vector_size(32)));
+    for (; it + 4 <= last; it += 4) {
+      std::array<v4d, D> d;
+      v4d r2 = {0.0, 0.0, 0.0, 0.0};
+      for (int k = 0; k < D; ++k) {
+        d[k] = v4d{xs[it[0]][k], xs[it[1]][k], xs[it[2]][k], xs[it[3]][k]} - xi[k];
+        if (box.periodic[k]) {  // Box::displacement's minimum image, lane by lane
+          const double L = box.hi[k] - box.lo[k];
+          d[k] = d[k] > 0.5 * L ? d[k] - L : (d[k] < -0.5 * L ? d[k] + L : d[k]);
+        }
+        r2 += d[k] * d[k];
+      }
+      const int in_range = _mm256_movemask_pd(reinterpret_cast<__m256d>(r2 < re2));
+      if (in_range == 0) continue;
+      const v4d w = re / reinterpret_cast<v4d>(_mm256_sqrt_pd(reinterpret_cast<__m256d>(r2))) - 1.0;
+      for (int lane = 0; lane < 4; ++lane) {
+        if (!(in_range >> lane & 1)) continue;
+        const auto j = static_cast<std::size_t>(it[lane]);
+        if (!keep(j)) continue;
+        Vec<D> rij;
+        for (int k = 0; k < D; ++k) rij[k] = d[k][lane];
+        visit(j, rij, r2[lane], w[lane]);
+      }
+    }
+#endif
+    for (; it != last; ++it) {
       const auto j = static_cast<std::size_t>(*it);
       if (!keep(j)) continue;
       const Vec<D> rij = box.displacement(xi, xs[j]);
