@@ -3,10 +3,13 @@
 #pragma once
 #include <algorithm>
 #include <array>
+#include <atomic>
 #include <cstdint>
 #include <memory>
 #include <ranges>
 #include <vector>
+
+#include <omp.h>
 
 #include "core/particles.hpp"
 #include "core/vec.hpp"
@@ -87,8 +90,7 @@ class NeighborList {
   // surface and in spray, 2026-12-17), and so did equal shares of all particles' entries: the
   // loops that dominate the step (the PPE's rows, the pressure gradient, the viscous term) work
   // on the fluid, while the walls above it, whose lists count as much, sit mostly in the last
-  // block. Loops run `#pragma omp parallel for schedule(static, 1)` over the loop_blocks()
-  // blocks, block(b) each.
+  // block. Loops over the neighbours run for_each_in_blocks in a parallel region.
   auto block(int b, int blocks) const {
     const auto first_of = [&](int k) {
       if (work_.empty()) return std::size_t{0};
@@ -100,11 +102,51 @@ class NeighborList {
     };
     return std::views::iota(first_of(b), first_of(b + 1));
   }
-  // The blocks the neighbour loops split the particles into: one a thread of the last build.
-  int loop_blocks() const { return std::max(1, static_cast<int>(blocks_.size())); }
-  auto block(int b) const { return block(b, loop_blocks()); }
-  double radius() const { return radius_; }
-  const Box<D>& box() const { return box_; }
+  // Called by every thread of an OpenMP parallel region: visit(i) for every particle, in
+  // blocks_per_thread blocks a thread (block(b, blocks) above). Thread t takes its own blocks
+  // first, in order, which hold the same particles as its share of every other loop (their data
+  // stay in its cache), then whatever blocks the other threads have not yet taken, so that a
+  // core that runs slower takes fewer. The two cores of these machines are shared and their
+  // speeds drift apart: with one block a thread the second thread once waited 18% of its time
+  // at the loops' ends (perf, 2026-12-17), and blocks dealt out by `schedule(dynamic)` moved
+  // the particles between the cores' caches (the neighbour search after them 17% slower). Each
+  // particle's result is its own: the same output however the blocks fall.
+  static constexpr int blocks_per_thread = 4;
+  template <typename Visit>
+  void for_each_in_blocks(Visit&& visit) const {
+    const int nt = omp_get_num_threads(), t = omp_get_thread_num();
+    const int blocks = nt * blocks_per_thread;
+#pragma omp single
+    {
+      if (claim_count_ < nt) {
+        claims_.reset(new Claim[static_cast<std::size_t>(nt)]);
+        claim_count_ = nt;
+      }
+      for (int u = 0; u < nt; ++u) claims_[u].next.store(0, std::memory_order_relaxed);
+    }  // the single's barrier: every thread sees the counts reset
+    for (int k = 0; k < nt; ++k) {
+      const int owner = (t + k) % nt;
+      for (;;) {
+        const int c = claims_[owner].next.fetch_add(1, std::memory_order_relaxed);
+        if (c >= blocks_per_thread) break;
+        for (const std::size_t i : block(owner * blocks_per_thread + c, blocks)) visit(i);
+      }
+    }
+#pragma omp barrier  // all blocks done before the counts can be reset by a next call
+  }
+  // The neighbour loops' blocks for a team of the last build's size (one a thread).
+  int loop_blocks() const {
+    return std::max(1, static_cast<int>(blocks_.size()));
+  }
+  auto block(int b) const {
+    return block(b, loop_blocks());
+  }
+  double radius() const {
+    return radius_;
+  }
+  const Box<D>& box() const {
+    return box_;
+  }
   std::size_t memory_bytes() const;
 
  private:
@@ -130,6 +172,12 @@ class NeighborList {
   std::vector<IndexBlock> blocks_;
   std::vector<const std::int32_t*> row_begin_;  // where particle i's list starts
   double mean_count_ = 0.0;  // neighbours per particle at the last build, to size the next
+  // for_each_in_blocks: per thread, how many of its blocks have been taken (a cache line each).
+  struct alignas(64) Claim {
+    std::atomic<int> next{0};
+  };
+  mutable std::unique_ptr<Claim[]> claims_;
+  mutable int claim_count_ = 0;
 };
 
 extern template class NeighborList<2>;

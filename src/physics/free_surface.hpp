@@ -18,17 +18,15 @@ int mark_free_surface(const Neighborhood<D>& nb, const std::vector<std::int32_t>
                       std::vector<double>& number_density, std::vector<std::int32_t>& surface) {
   const double count_limit = count_ratio * kr.lattice_neighbors;
   int total = 0;
-  const int blocks = nb.list.loop_blocks();
-#pragma omp parallel for schedule(static, 1) reduction(+ : total)
-  for (int b = 0; b < blocks; ++b)
-    for (const std::size_t i : nb.list.block(b)) {
-      int count = 0;
-      number_density[i] = number_density_at(nb, i, kr.re, count);
-      const bool flagged =
-          !is_dummy(kind[i]) && number_density[i] < beta * kr.n0 && count < count_limit;
-      surface[i] = flagged ? 1 : 0;
-      total += flagged ? 1 : 0;
-    }
+#pragma omp parallel reduction(+ : total)
+  nb.list.for_each_in_blocks([&](std::size_t i) {
+    int count = 0;
+    number_density[i] = number_density_at(nb, i, kr.re, count);
+    const bool flagged =
+        !is_dummy(kind[i]) && number_density[i] < beta * kr.n0 && count < count_limit;
+    surface[i] = flagged ? 1 : 0;
+    total += flagged ? 1 : 0;
+  });
   return total;
 }
 

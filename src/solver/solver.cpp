@@ -181,31 +181,30 @@ void Solver<D>::update_rheology() {
   // where the material may slip.
   const auto slips = coulomb_base();
   const auto no_slip_wall = [&](std::size_t j) { return !is_fluid(kind[j]) && !slips(j); };
-#pragma omp parallel for schedule(static, 1)
-  for (int b = 0; b < neighbors_.loop_blocks(); ++b)
-    for (const std::size_t i : neighbors_.block(b)) {
-      if (!is_fluid(kind[i])) {
-        p_plus[i] = std::max(p[i], 0.0);
-        shear_rate[i] = eta[i] = I[i] = mu[i] = phi[i] = tau_xy[i] = 0.0;
-        continue;
-      }
-      double sw = 0.0, swp = 0.0;
-      const Mat<D> G = velocity_gradient(nb, i, k_gradient_, u, s_.corrected_velocity_gradient,
-                                         all_neighbors, no_slip_wall, [&](std::size_t j, double w) {
-                                           if (!pressure_carrier(j)) return;
-                                           sw += w;
-                                           swp += w * smoothing_pressure(j);
-                                         });
-      p_plus[i] = sw > 0.0 ? swp / sw : smoothing_pressure(i);
-      const double rate = granmps::shear_rate(G);
-      const RheologyState st = rheology_->evaluate(rate, p_plus[i]);
-      shear_rate[i] = rate;
-      eta[i] = st.eta;
-      I[i] = st.I;
-      mu[i] = st.mu;
-      phi[i] = st.phi;
-      tau_xy[i] = st.eta * (G(0, 1) + G(1, 0));
+#pragma omp parallel
+  neighbors_.for_each_in_blocks([&](std::size_t i) {
+    if (!is_fluid(kind[i])) {
+      p_plus[i] = std::max(p[i], 0.0);
+      shear_rate[i] = eta[i] = I[i] = mu[i] = phi[i] = tau_xy[i] = 0.0;
+      return;
     }
+    double sw = 0.0, swp = 0.0;
+    const Mat<D> G = velocity_gradient(nb, i, k_gradient_, u, s_.corrected_velocity_gradient,
+                                       all_neighbors, no_slip_wall, [&](std::size_t j, double w) {
+                                         if (!pressure_carrier(j)) return;
+                                         sw += w;
+                                         swp += w * smoothing_pressure(j);
+                                       });
+    p_plus[i] = sw > 0.0 ? swp / sw : smoothing_pressure(i);
+    const double rate = granmps::shear_rate(G);
+    const RheologyState st = rheology_->evaluate(rate, p_plus[i]);
+    shear_rate[i] = rate;
+    eta[i] = st.eta;
+    I[i] = st.I;
+    mu[i] = st.mu;
+    phi[i] = st.phi;
+    tau_xy[i] = st.eta * (G(0, 1) + G(1, 0));
+  });
 }
 
 // Numbers the particles that are unknowns of a system (row_of_) and sizes its rows: the diagonal
@@ -219,15 +218,14 @@ int Solver<D>::number_rows(const Neighborhood<D>& nb, IsUnknown&& is_unknown, Sp
   for (std::size_t i = 0; i < n; ++i)
     if (is_unknown(i)) row_of_[i] = rows++;
   row_sizes_.assign(static_cast<std::size_t>(rows), 0);
-#pragma omp parallel for schedule(static, 1)
-  for (int b = 0; b < neighbors_.loop_blocks(); ++b)
-    for (const std::size_t i : neighbors_.block(b)) {
-      if (row_of_[i] < 0) continue;
-      int c = 1;
-      nb.for_each(i, k_laplacian_.re, is_unknown,
-                  [&](std::size_t, const Vec<D>&, double, double) { ++c; });
-      row_sizes_[static_cast<std::size_t>(row_of_[i])] = c;
-    }
+#pragma omp parallel
+  neighbors_.for_each_in_blocks([&](std::size_t i) {
+    if (row_of_[i] < 0) return;
+    int c = 1;
+    nb.for_each(i, k_laplacian_.re, is_unknown,
+                [&](std::size_t, const Vec<D>&, double, double) { ++c; });
+    row_sizes_[static_cast<std::size_t>(row_of_[i])] = c;
+  });
   system.set_row_sizes(row_sizes_);
   return rows;
 }
@@ -235,26 +233,25 @@ int Solver<D>::number_rows(const Neighborhood<D>& nb, IsUnknown&& is_unknown, Sp
 template <int D>
 template <typename Row>
 void Solver<D>::fill_rows(Row&& row) {
-#pragma omp parallel for schedule(static, 1)
-  for (int b = 0; b < neighbors_.loop_blocks(); ++b)
-    for (const std::size_t i : neighbors_.block(b)) {
-      const int r = row_of_[i];
-      if (r < 0) continue;
-      int* col = system_.columns(r);
-      const RowValues val = system_.values(r);
-      // The neighbours come in ascending order, and so do their rows (numbered in particle
-      // order): the diagonal's slot is left at the first column beyond r.
-      int k = 0, diagonal = -1;
-      const auto add = [&](int c, double v) {
-        if (diagonal < 0 && c > r) diagonal = k++;
-        col[k] = c;
-        val.set(k++, v);
-      };
-      const double d = row(i, r, add);
-      if (diagonal < 0) diagonal = k;
-      col[diagonal] = r;
-      val.set(diagonal, d);
-    }
+#pragma omp parallel
+  neighbors_.for_each_in_blocks([&](std::size_t i) {
+    const int r = row_of_[i];
+    if (r < 0) return;
+    int* col = system_.columns(r);
+    const RowValues val = system_.values(r);
+    // The neighbours come in ascending order, and so do their rows (numbered in particle
+    // order): the diagonal's slot is left at the first column beyond r.
+    int k = 0, diagonal = -1;
+    const auto add = [&](int c, double v) {
+      if (diagonal < 0 && c > r) diagonal = k++;
+      col[k] = c;
+      val.set(k++, v);
+    };
+    const double d = row(i, r, add);
+    if (diagonal < 0) diagonal = k;
+    col[diagonal] = r;
+    val.set(diagonal, d);
+  });
 }
 
 template <int D>
@@ -330,20 +327,19 @@ void Solver<D>::predict_velocity() {
   };
 
   if (s_.viscosity_scheme == ViscosityScheme::explicit_) {
-#pragma omp parallel for schedule(static, 1)
-    for (int b = 0; b < neighbors_.loop_blocks(); ++b)
-      for (const std::size_t i : neighbors_.block(b)) {
-        if (!is_fluid(kind[i])) {
-          u_star_[i] = u[i];
-          continue;
-        }
-        Vec<D> lap = Vec<D>::zero();
-        nb.for_each(i, k_laplacian_.re, all_neighbors,
-                    [&](std::size_t j, const Vec<D>& rij, double r2, double w) {
-                      lap += (pair_viscosity(i, j, rij, r2) * w) * (u[j] - u[i]);
-                    });
-        u_star_[i] = u[i] + dt_ * ((coef / rho) * lap + s_.gravity);
+#pragma omp parallel
+    neighbors_.for_each_in_blocks([&](std::size_t i) {
+      if (!is_fluid(kind[i])) {
+        u_star_[i] = u[i];
+        return;
       }
+      Vec<D> lap = Vec<D>::zero();
+      nb.for_each(i, k_laplacian_.re, all_neighbors,
+                  [&](std::size_t j, const Vec<D>& rij, double r2, double w) {
+                    lap += (pair_viscosity(i, j, rij, r2) * w) * (u[j] - u[i]);
+                  });
+      u_star_[i] = u[i] + dt_ * ((coef / rho) * lap + s_.gravity);
+    });
     return;
   }
 
@@ -424,21 +420,20 @@ void Solver<D>::collide() {
 #pragma omp parallel for schedule(static)
   for (std::size_t i = 0; i < n; ++i) scratch_[i] = u_star_[i];
   int hits = 0;
-#pragma omp parallel for schedule(static, 1) reduction(+ : hits)
-  for (int b = 0; b < neighbors_.loop_blocks(); ++b)
-    for (const std::size_t i : neighbors_.block(b)) {
-      if (!is_fluid(kind[i])) continue;
-      Vec<D> du = Vec<D>::zero();
-      nb.for_each(i, s_.collision_distance * s_.spacing, all_neighbors,
-                  [&](std::size_t j, const Vec<D>& rij, double r2, double) {
-                    const double approach = dot(scratch_[i] - scratch_[j], rij) / std::sqrt(r2);
-                    if (approach <= 0.0) return;
-                    const double share = is_fluid(kind[j]) ? 0.5 : 1.0;
-                    du -= (share * (1.0 + e) * approach / std::sqrt(r2)) * rij;
-                    ++hits;
-                  });
-      u_star_[i] = scratch_[i] + du;
-    }
+#pragma omp parallel reduction(+ : hits)
+  neighbors_.for_each_in_blocks([&](std::size_t i) {
+    if (!is_fluid(kind[i])) return;
+    Vec<D> du = Vec<D>::zero();
+    nb.for_each(i, s_.collision_distance * s_.spacing, all_neighbors,
+                [&](std::size_t j, const Vec<D>& rij, double r2, double) {
+                  const double approach = dot(scratch_[i] - scratch_[j], rij) / std::sqrt(r2);
+                  if (approach <= 0.0) return;
+                  const double share = is_fluid(kind[j]) ? 0.5 : 1.0;
+                  du -= (share * (1.0 + e) * approach / std::sqrt(r2)) * rij;
+                  ++hits;
+                });
+    u_star_[i] = scratch_[i] + du;
+  });
 #pragma omp parallel for schedule(static)
   for (std::size_t i = 0; i < n; ++i) {
     if (!is_fluid(kind[i])) continue;
@@ -626,23 +621,22 @@ void Solver<D>::correct() {
   const auto pressure_carrier = this->pressure_carrier();
   pmin_.resize(n);
   if (s_.gradient_form != GradientForm::corrected) {  // corrected: its own residual minimum
-#pragma omp parallel for schedule(static, 1)
-    for (int b = 0; b < neighbors_.loop_blocks(); ++b)
-      for (const std::size_t i : neighbors_.block(b))
-        pmin_[i] = is_dummy(kind[i])
-                       ? 0.0
-                       : neighborhood_minimum(nb, i, k_gradient_.re, p, pressure_carrier);
+#pragma omp parallel
+    neighbors_.for_each_in_blocks([&](std::size_t i) {
+      pmin_[i] = is_dummy(kind[i])
+                     ? 0.0
+                     : neighborhood_minimum(nb, i, k_gradient_.re, p, pressure_carrier);
+    });
   }
   // Gradients first (at r*), then the moves, so that no particle sees a neighbour already moved.
   scratch_.resize(n);
-#pragma omp parallel for schedule(static, 1)
-  for (int b = 0; b < neighbors_.loop_blocks(); ++b)
-    for (const std::size_t i : neighbors_.block(b)) {
-      if (!is_fluid(kind[i])) continue;
-      const Vec<D> g =
-          pressure_gradient(nb, i, k_gradient_, p, pmin_, s_.gradient_form, pressure_carrier);
-      scratch_[i] = u_star_[i] - (dt_ / s_.density) * g;
-    }
+#pragma omp parallel
+  neighbors_.for_each_in_blocks([&](std::size_t i) {
+    if (!is_fluid(kind[i])) return;
+    const Vec<D> g =
+        pressure_gradient(nb, i, k_gradient_, p, pmin_, s_.gradient_form, pressure_carrier);
+    scratch_[i] = u_star_[i] - (dt_ / s_.density) * g;
+  });
 #pragma omp parallel for schedule(static)
   for (std::size_t i = 0; i < n; ++i) {
     if (!is_fluid(kind[i])) continue;
