@@ -207,72 +207,82 @@ void NeighborList<D>::build(ParticleSet<D>& particles, const Box<D>& box, double
     }
   };
 
-  // One search: thread t lists the neighbours of its block of particles into its own array, so
-  // that the search runs once and writes where it will be read (no count pass, no copy).
+  // One search, in blocks_per_thread blocks of equal particle counts a thread, claimed as
+  // claim_blocks says (with one share a thread the first thread's took 3.6% of the samples and
+  // the second's 2.5%, perf 2026-12-17: the walls above the fluid and the spray have short
+  // lists). Each block lists its particles' neighbours into an array of its own, so that the
+  // search runs once and writes where it will be read (no count pass, no copy).
   offsets_.assign(n + 1, 0);
   const int threads = omp_get_max_threads();
-  blocks_.resize(static_cast<std::size_t>(threads));
+  blocks_.resize(static_cast<std::size_t>(threads * blocks_per_thread));
   row_begin_.resize(n);
+  std::size_t used_blocks = 0;
 #pragma omp parallel num_threads(threads)
   {
-    const int nt = omp_get_num_threads(), t = omp_get_thread_num();
-    const std::size_t share = n / static_cast<std::size_t>(nt),
-                      rem = n % static_cast<std::size_t>(nt);
-    const auto ut = static_cast<std::size_t>(t);
-    const std::size_t lo = ut * share + std::min(ut, rem), hi = lo + share + (ut < rem ? 1 : 0);
-    // The thread's block, moved out while it is filled: the blocks' headers sit side by side in
-    // blocks_, and writing through them would share a cache line between threads. Sized from
-    // the last build's mean count with 10% to spare, the old array freed first: growth by
-    // doubling would hold up to three times the list while it copies (at 1e6 particles, 250
-    // bytes a particle at the peak instead of 120).
-    IndexBlock mine = std::move(blocks_[ut]);
-    const auto expected =
-        static_cast<std::size_t>(1.1 * mean_count_ * static_cast<double>(hi - lo));
-    if (expected > 0 && (mine.capacity < expected || mine.capacity > 2 * expected)) {
-      mine.data.reset();
-      mine.data.reset(new std::int32_t[expected]);
-      mine.capacity = expected;
-    }
-    std::size_t count = 0;
-    for (std::size_t i = lo; i < hi; ++i) {
-      const std::size_t start = count;
-      const Vec<D> xi = x[i];
-      for_each_candidate_run(i, [&](std::uint32_t q0, std::uint32_t q1) {
-        const std::size_t room = count + (q1 - q0);  // append_within writes every candidate
-        if (room > mine.capacity) {                  // rare: more neighbours than expected
-          const std::size_t capacity = std::max(2 * mine.capacity, room);
-          std::unique_ptr<std::int32_t[]> grown(new std::int32_t[capacity]);
-          std::copy_n(mine.data.get(), count, grown.get());
-          mine.data = std::move(grown);
-          mine.capacity = capacity;
-        }
-        count = append_within<D>(xs, order_.data(), q0, q1, xi, static_cast<std::uint32_t>(i), r2,
-                                 box, any_periodic, mine.data.get(), count);
-      });
-      // Ascending neighbour order, independent of the cell visit order. After a sort by cell the
-      // visit order is already ascending (away from periodic seams), and between sorts the
-      // particles stay nearly in cell order (Sort::when_disordered), so that a row has few
-      // entries out of place: an insertion sort moves only those (std::sort partitions first).
-      std::int32_t* row = mine.data.get() + start;
-      std::int32_t* row_end = mine.data.get() + count;
-      for (std::int32_t* a = row + 1; a < row_end; ++a) {
-        const std::int32_t v = *a;
-        std::int32_t* b = a;
-        for (; b > row && b[-1] > v; --b) *b = b[-1];
-        *b = v;
+    const auto nblocks = static_cast<std::size_t>(omp_get_num_threads() * blocks_per_thread);
+    if (omp_get_thread_num() == 0) used_blocks = nblocks;
+    claim_blocks([&](int b) {
+      const auto ub = static_cast<std::size_t>(b);
+      const std::size_t lo = n * ub / nblocks, hi = n * (ub + 1) / nblocks;
+      // The block's array, moved out while it is filled: the blocks' headers sit side by side
+      // in blocks_, and writing through them would share a cache line between threads. Sized
+      // from the block's own count at the last build (its particles' lists are longer or
+      // shorter than the mean: bulk, walls, spray) with 10% to spare, the old array freed
+      // first: growth by doubling would hold up to three times the list while it copies (at 1e6
+      // particles, 250 bytes a particle at the peak instead of 120).
+      IndexBlock mine = std::move(blocks_[ub]);
+      const double per_particle = mine.particles > 0 ? static_cast<double>(mine.entries) /
+                                                           static_cast<double>(mine.particles)
+                                                     : mean_count_;
+      const auto expected =
+          static_cast<std::size_t>(1.1 * per_particle * static_cast<double>(hi - lo));
+      if (expected > 0 && (mine.capacity < expected || mine.capacity > 2 * expected)) {
+        mine.data.reset();
+        mine.data.reset(new std::int32_t[expected]);
+        mine.capacity = expected;
       }
-      offsets_[i + 1] = count - start;
-    }
-    std::size_t start = 0;  // the array no longer grows: point each particle at its list
-    for (std::size_t i = lo; i < hi; ++i) {
-      row_begin_[i] = mine.data.get() + start;
-      start += offsets_[i + 1];
-    }
-    blocks_[ut] = std::move(mine);
-    if (t == 0)  // a team smaller than asked for: the unused blocks hold nothing
-      for (std::size_t b = static_cast<std::size_t>(nt); b < blocks_.size(); ++b)
-        blocks_[b] = IndexBlock{};
+      std::size_t count = 0;
+      for (std::size_t i = lo; i < hi; ++i) {
+        const std::size_t start = count;
+        const Vec<D> xi = x[i];
+        for_each_candidate_run(i, [&](std::uint32_t q0, std::uint32_t q1) {
+          const std::size_t room = count + (q1 - q0);  // append_within writes every candidate
+          if (room > mine.capacity) {                  // rare: more neighbours than expected
+            const std::size_t capacity = std::max(2 * mine.capacity, room);
+            std::unique_ptr<std::int32_t[]> grown(new std::int32_t[capacity]);
+            std::copy_n(mine.data.get(), count, grown.get());
+            mine.data = std::move(grown);
+            mine.capacity = capacity;
+          }
+          count = append_within<D>(xs, order_.data(), q0, q1, xi, static_cast<std::uint32_t>(i), r2,
+                                   box, any_periodic, mine.data.get(), count);
+        });
+        // Ascending neighbour order, independent of the cell visit order. After a sort by cell
+        // the visit order is already ascending (away from periodic seams), and between sorts the
+        // particles stay nearly in cell order (Sort::when_disordered), so that a row has few
+        // entries out of place: an insertion sort moves only those (std::sort partitions first).
+        std::int32_t* row = mine.data.get() + start;
+        std::int32_t* row_end = mine.data.get() + count;
+        for (std::int32_t* a = row + 1; a < row_end; ++a) {
+          const std::int32_t v = *a;
+          std::int32_t* c = a;
+          for (; c > row && c[-1] > v; --c) *c = c[-1];
+          *c = v;
+        }
+        offsets_[i + 1] = count - start;
+      }
+      std::size_t start = 0;  // the array no longer grows: point each particle at its list
+      for (std::size_t i = lo; i < hi; ++i) {
+        row_begin_[i] = mine.data.get() + start;
+        start += offsets_[i + 1];
+      }
+      mine.entries = count;
+      mine.particles = hi - lo;
+      blocks_[ub] = std::move(mine);
+    });
   }
+  // A team smaller than asked for: the unused blocks hold nothing.
+  for (std::size_t b = used_blocks; b < blocks_.size(); ++b) blocks_[b] = IndexBlock{};
   const auto& kind = particles.kind();
   work_.resize(n + 1);
   work_[0] = 0;

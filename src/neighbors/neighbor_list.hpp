@@ -102,20 +102,19 @@ class NeighborList {
     };
     return std::views::iota(first_of(b), first_of(b + 1));
   }
-  // Called by every thread of an OpenMP parallel region: visit(i) for every particle, in
-  // blocks_per_thread blocks a thread (block(b, blocks) above). Thread t takes its own blocks
-  // first, in order, which hold the same particles as its share of every other loop (their data
-  // stay in its cache), then whatever blocks the other threads have not yet taken, so that a
-  // core that runs slower takes fewer. The two cores of these machines are shared and their
-  // speeds drift apart: with one block a thread the second thread once waited 18% of its time
-  // at the loops' ends (perf, 2026-12-17), and blocks dealt out by `schedule(dynamic)` moved
-  // the particles between the cores' caches (the neighbour search after them 17% slower). Each
-  // particle's result is its own: the same output however the blocks fall.
+  // Called by every thread of an OpenMP parallel region: f(b) for each of the blocks_per_thread
+  // blocks of every thread (b = blocks_per_thread u + c for thread u's block c). Thread t takes
+  // its own blocks first, in order, which hold the same particles as its share of every other
+  // loop (their data stay in its cache), then whatever blocks the other threads have not yet
+  // taken, so that a core that runs slower takes fewer. The two cores of these machines are
+  // shared and their speeds drift apart: with one block a thread the second thread once waited
+  // 18% of its time at the loops' ends (perf, 2026-12-17), and blocks dealt out by
+  // `schedule(dynamic)` moved the particles between the cores' caches (the neighbour search
+  // after them 4-17% slower). Each block is claimed once, by an atomic count per thread.
   static constexpr int blocks_per_thread = 4;
-  template <typename Visit>
-  void for_each_in_blocks(Visit&& visit) const {
+  template <typename F>
+  void claim_blocks(F&& f) const {
     const int nt = omp_get_num_threads(), t = omp_get_thread_num();
-    const int blocks = nt * blocks_per_thread;
 #pragma omp single
     {
       if (claim_count_ < nt) {
@@ -129,17 +128,20 @@ class NeighborList {
       for (;;) {
         const int c = claims_[owner].next.fetch_add(1, std::memory_order_relaxed);
         if (c >= blocks_per_thread) break;
-        for (const std::size_t i : block(owner * blocks_per_thread + c, blocks)) visit(i);
+        f(owner * blocks_per_thread + c);
       }
     }
 #pragma omp barrier  // all blocks done before the counts can be reset by a next call
   }
-  // The neighbour loops' blocks for a team of the last build's size (one a thread).
-  int loop_blocks() const {
-    return std::max(1, static_cast<int>(blocks_.size()));
-  }
-  auto block(int b) const {
-    return block(b, loop_blocks());
+  // The neighbour loops, inside a parallel region: visit(i) for every particle, block(b, blocks)
+  // by block through claim_blocks. Each particle's result is its own: the same output however
+  // the blocks fall.
+  template <typename Visit>
+  void for_each_in_blocks(Visit&& visit) const {
+    const int blocks = omp_get_num_threads() * blocks_per_thread;
+    claim_blocks([&](int b) {
+      for (const std::size_t i : block(b, blocks)) visit(i);
+    });
   }
   double radius() const {
     return radius_;
@@ -163,15 +165,16 @@ class NeighborList {
   std::array<std::vector<double>, D> sorted_x_;
   std::vector<std::size_t> offsets_;
   std::vector<std::size_t> work_;  // prefix sums of the fluid particles' list entries (block())
-  // The lists of one thread's particles each, in an array allocated without zero-filling: pages
-  // beyond the lists in use are never touched and cost no resident memory.
+  // The lists of one search block's particles each, in an array allocated without zero-filling:
+  // pages beyond the lists in use are never touched and cost no resident memory.
   struct IndexBlock {
     std::unique_ptr<std::int32_t[]> data;
     std::size_t capacity = 0;
+    std::size_t entries = 0, particles = 0;  // at the last build, to size the next
   };
   std::vector<IndexBlock> blocks_;
   std::vector<const std::int32_t*> row_begin_;  // where particle i's list starts
-  double mean_count_ = 0.0;  // neighbours per particle at the last build, to size the next
+  double mean_count_ = 0.0;  // neighbours per particle at the last build (a new block's size)
   // for_each_in_blocks: per thread, how many of its blocks have been taken (a cache line each).
   struct alignas(64) Claim {
     std::atomic<int> next{0};
