@@ -104,8 +104,8 @@ class NeighborList {
   }
   // Called by every thread of an OpenMP parallel region: f(b) for each of the blocks_per_thread
   // blocks of every thread (b = blocks_per_thread u + c for thread u's block c). Thread t takes
-  // its own blocks first, in order, which hold the same particles as its share of every other
-  // loop (their data stay in its cache), then whatever blocks the other threads have not yet
+  // its own blocks first, in order, which hold about the same particles in every loop and in the
+  // search (their data stay in its cache), then whatever blocks the other threads have not yet
   // taken, so that a core that runs slower takes fewer. The two cores of these machines are
   // shared and their speeds drift apart: with one block a thread the second thread once waited
   // 18% of its time at the loops' ends (perf, 2026-12-17), and blocks dealt out by
@@ -175,7 +175,7 @@ class NeighborList {
   std::vector<IndexBlock> blocks_;
   std::vector<const std::int32_t*> row_begin_;  // where particle i's list starts
   double mean_count_ = 0.0;  // neighbours per particle at the last build (a new block's size)
-  // for_each_in_blocks: per thread, how many of its blocks have been taken (a cache line each).
+  // claim_blocks: per thread, how many of its blocks have been taken (a cache line each).
   struct alignas(64) Claim {
     std::atomic<int> next{0};
   };
