@@ -372,8 +372,9 @@ TEST_P(Ppe, DeflationRefusesCellsNarrowerThanTheCoupling) {
   EXPECT_THROW(a.system.solve_prepared(b, x, 1e-8, 100), std::logic_error);
 }
 
-// A start that already meets the tolerance is returned as it is, deflated or not: no coarse
-// correction moves it (the viscous prediction of water starts converged step after step).
+// A start that already meets the tolerance is returned as it is, deflated or not, whenever the
+// coarse space is built: no coarse correction moves it (the viscous prediction of water starts
+// converged step after step).
 TEST_P(Ppe, DeflatedSolveFromAConvergedStartLeavesItAlone) {
   Assembled a;
   constexpr int n = 30;
@@ -382,13 +383,56 @@ TEST_P(Ppe, DeflatedSolveFromAConvergedStartLeavesItAlone) {
   Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> ldlt(a.reference);
   const Eigen::VectorXd exact = ldlt.solve(b);
   const Groups groups = lattice_groups(a, n, 5);
-  a.system.coarse_group_of_row() = groups.of_row;
-  a.system.set_coarse_groups(groups.count, 2);
-  Eigen::VectorXd x = exact;
-  const SolveStats st = a.system.solve(b, x, 1e-8, 100, Preconditioner::jacobi);
-  EXPECT_EQ(st.iterations, 0);
-  EXPECT_TRUE(st.converged);
-  EXPECT_EQ((x - exact).norm(), 0.0);
+  for (auto build : {SpdSystem::CoarseBuild::when_needed, SpdSystem::CoarseBuild::beside_check}) {
+    a.system.coarse_group_of_row() = groups.of_row;
+    a.system.set_coarse_groups(groups.count, 2, build);
+    Eigen::VectorXd x = exact;
+    const SolveStats st = a.system.solve(b, x, 1e-8, 100, Preconditioner::jacobi);
+    EXPECT_EQ(st.iterations, 0);
+    EXPECT_TRUE(st.converged);
+    EXPECT_EQ((x - exact).norm(), 0.0);
+  }
+}
+
+// The coarse space built beside the start's residual (CoarseBuild::beside_check: one thread
+// factorises while the others compute the residual) is the same coarse space, and the residual
+// the same row by row: the solve must give the iterate of the one built when needed bit for bit,
+// with the same iterations, for one column and for interleaved ones, with either preconditioner.
+TEST_P(Ppe, DeflationBuiltBesideTheCheckGivesTheSameIterates) {
+  Assembled a;
+  constexpr int n = 40;
+  assemble(a, n, GetParam(), 1e-4, 22u);
+  const auto rows = static_cast<std::size_t>(a.system.rows());
+  const Groups groups = lattice_groups(a, n, 5);
+  constexpr int K = 2;
+  std::vector<double> b2(rows * K);
+  for (std::size_t i = 0; i < b2.size(); ++i) b2[i] = std::sin(0.37 * static_cast<double>(i));
+  const Eigen::VectorXd b = random_rhs(a.system.rows(), 12u);
+  for (Preconditioner pc : {Preconditioner::jacobi, Preconditioner::ichol}) {
+    SCOPED_TRACE(name_of(pc));
+    std::vector<Eigen::VectorXd> x1;
+    std::vector<std::vector<double>> x2;
+    std::vector<int> iterations;
+    for (auto build : {SpdSystem::CoarseBuild::when_needed, SpdSystem::CoarseBuild::beside_check}) {
+      a.system.coarse_group_of_row() = groups.of_row;
+      a.system.set_coarse_groups(groups.count, 2, build);
+      x1.push_back(Eigen::VectorXd::Zero(b.size()));
+      const SolveStats st = a.system.solve(b, x1.back(), 1e-8, 5000, pc);
+      EXPECT_TRUE(st.converged);
+      EXPECT_LE(true_residual(a.reference, b, x1.back()), kResidualFactor * 1e-8);
+      a.system.coarse_group_of_row() = groups.of_row;
+      a.system.set_coarse_groups(groups.count, 2, build);
+      a.system.prepare(pc);
+      x2.emplace_back(rows * K, 0.0);
+      const auto st2 = a.system.solve_prepared_interleaved<K>(b2, x2.back(), 1e-8, 5000);
+      iterations.insert(iterations.end(), {st.iterations, st2[0].iterations, st2[1].iterations});
+    }
+    EXPECT_TRUE(x1[1] == x1[0]);
+    EXPECT_TRUE(x2[1] == x2[0]);
+    EXPECT_EQ(std::vector<int>(iterations.begin() + 3, iterations.end()),
+              std::vector<int>(iterations.begin(), iterations.begin() + 3));
+    EXPECT_GT(iterations[0], 0);
+  }
 }
 
 INSTANTIATE_TEST_SUITE_P(LatticeAndJittered, Ppe, ::testing::Values(0.0, 0.2));

@@ -11,6 +11,7 @@
 #include <array>
 #include <cmath>
 #include <cstdlib>
+#include <exception>
 #include <numeric>
 #include <stdexcept>
 #include <type_traits>
@@ -117,9 +118,11 @@ struct Deflation {
     return false;
   }
 
-  // A Z and E = Z^T A Z = Z^T (A Z) in one parallel pass over the rows, then E's factor.
+  // A Z and E = Z^T A Z = Z^T (A Z) in one parallel pass over the rows (factorize() then
+  // factorises E: the two are apart so that another thread's work can run beside the serial
+  // factorisation, see SpdSystem::deflation_for).
   template <typename T>
-  void build(const CsrMatrix<T>& A) {
+  void assemble(const CsrMatrix<T>& A) {
     const int n = static_cast<int>(A.rows());
     const int* outer = A.outerIndexPtr();
     const int* col = A.innerIndexPtr();
@@ -225,6 +228,13 @@ struct Deflation {
       }
     }
     e_outer[groups] = at;
+  }
+
+  // E's factor, from E's ordering and symbolic factor where its pattern has not changed. Serial.
+  void factorize() {
+    const int* e_outer = E.outerIndexPtr();
+    const int* e_inner = E.innerIndexPtr();
+    const int at = e_outer[groups];
     // The ordering and symbolic factor (AMD: a third of the factorisation's time) depend on E's
     // pattern only, which changes when a coarse cell fills or empties: redone then.
     const bool same_pattern =
@@ -766,7 +776,8 @@ std::vector<int>& SpdSystem::coarse_group_of_row() {
   return deflation_->group;
 }
 
-void SpdSystem::set_coarse_groups(int groups, int dimension) {
+void SpdSystem::set_coarse_groups(int groups, int dimension, CoarseBuild build) {
+  coarse_build_ = build;
   if (groups == 0) {
     if (deflation_) deflation_->pending = false;
     return;
@@ -823,7 +834,11 @@ Deflation* SpdSystem::deflation_for(const double* b, const double* x, double tol
   // A warm start that already meets the tolerance in every column (the viscous prediction of
   // water, step after step) needs no coarse space, which costs about ten products to build.
   // The residual is left at the start of work_, where the CG takes it up instead of computing
-  // it again (a product per solve).
+  // it again (a product per solve). Beside the check (CoarseBuild::beside_check), the coarse
+  // matrix is assembled first, and thread 0 factorises it, serial work of about a product's
+  // time on one thread, while the other threads compute the residual.
+  const bool beside = coarse_build_ == CoarseBuild::beside_check;
+  if (beside) with_matrix([&](const auto& A) { deflation_->assemble(A); });
   const int n = rows();
   const int* outer = this->outer();
   const int* col = inner();
@@ -833,24 +848,41 @@ Deflation* SpdSystem::deflation_for(const double* b, const double* x, double tol
   residual_given = true;
   // Partial sums per thread, added in thread order: the same decision on every run.
   std::vector<std::array<double, 2 * K>> part(static_cast<std::size_t>(omp_get_max_threads()));
+  std::exception_ptr failure;
   with_matrix([&](const auto& A) {
     const auto* val = A.valuePtr();
 #pragma omp parallel
     {
-      std::array<double, 2 * K> sums{};
-#pragma omp for schedule(static)
-      for (int i = 0; i < n; ++i) {
-        const auto ax = row_dot<K>(val, col, outer[i], outer[i + 1], x);
-        for (int c = 0; c < K; ++c) {
-          const double ri = b[i * K + c] - ax[c];
-          r[i * K + c] = ri;
-          sums[c] += ri * ri;
-          sums[K + c] += b[i * K + c] * b[i * K + c];
+      const int t = omp_get_thread_num(), nt = omp_get_num_threads();
+      if (beside && t == 0) {
+        try {
+          deflation_->factorize();
+        } catch (...) {
+          failure = std::current_exception();
         }
       }
-      part[static_cast<std::size_t>(omp_get_thread_num())] = sums;
+      // The threads that share the rows: all, or all but the factorising one (one thread alone
+      // does both, one after the other).
+      const int first = beside && nt > 1 ? 1 : 0;
+      std::array<double, 2 * K> sums{};
+      if (t >= first) {
+        const auto share = [&](int u) {
+          return static_cast<int>(static_cast<long>(n) * (u - first) / (nt - first));
+        };
+        for (int i = share(t); i < share(t + 1); ++i) {
+          const auto ax = row_dot<K>(val, col, outer[i], outer[i + 1], x);
+          for (int c = 0; c < K; ++c) {
+            const double ri = b[i * K + c] - ax[c];
+            r[i * K + c] = ri;
+            sums[c] += ri * ri;
+            sums[K + c] += b[i * K + c] * b[i * K + c];
+          }
+        }
+      }
+      part[static_cast<std::size_t>(t)] = sums;
     }
   });
+  if (failure) std::rethrow_exception(failure);
   std::array<double, K> rr{}, bb{};
   for (const auto& sums : part)
     for (int c = 0; c < K; ++c) {
@@ -861,7 +893,10 @@ Deflation* SpdSystem::deflation_for(const double* b, const double* x, double tol
   for (int c = 0; c < K; ++c)
     converged = converged && bb[c] > 0.0 && rr[c] <= tolerance * tolerance * bb[c];
   if (converged) return nullptr;
-  with_matrix([&](const auto& A) { deflation_->build(A); });
+  if (!beside) {
+    with_matrix([&](const auto& A) { deflation_->assemble(A); });
+    deflation_->factorize();
+  }
   deflation_built_ = true;
   return deflation_.get();
 }

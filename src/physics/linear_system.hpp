@@ -88,8 +88,13 @@ class SpdSystem {
   // slowest, are then removed at once. Taken up by the next prepare() only (for the matrix as it
   // is then); groups = 0 turns it off.
   // The caller fills coarse_group_of_row() (one group per row), then calls set_coarse_groups.
+  // The coarse space is built after the start's residual shows that the solve must iterate
+  // (when_needed: a start that meets the tolerance then costs one product), or beside that
+  // check (beside_check: the coarse matrix assembled first, then factorised by one thread while
+  // the others compute the residual), for solves that seldom start converged.
+  enum class CoarseBuild { when_needed, beside_check };
   std::vector<int>& coarse_group_of_row();
-  void set_coarse_groups(int groups, int dimension);
+  void set_coarse_groups(int groups, int dimension, CoarseBuild build = CoarseBuild::when_needed);
   // Several right-hand sides with one factorisation of the preconditioner.
   void prepare(Preconditioner pc);
   SolveStats solve_prepared(const Eigen::VectorXd& b, Eigen::VectorXd& x, double tolerance,
@@ -122,6 +127,7 @@ class SpdSystem {
   std::unique_ptr<Deflation> deflation_;
   bool deflate_ = false;          // deflation prepared for the current matrix
   bool deflation_built_ = false;  // and its coarse space built
+  CoarseBuild coarse_build_ = CoarseBuild::when_needed;
   // The coarse space for a solve from x, built on first need; null where the start already
   // meets the tolerance or there is no deflation. residual_given: whether it left b - A x at
   // the start of work_ (it computes it to decide).

@@ -255,8 +255,8 @@ void Solver<D>::fill_rows(Row&& row) {
 }
 
 template <int D>
-void Solver<D>::deflate_by_cells(double cell) {
-  if (cell > 0.0) system_.set_coarse_groups(group_rows_by_cell(cell * k_laplacian_.re), D);
+void Solver<D>::deflate_by_cells(double cell, SpdSystem::CoarseBuild build) {
+  if (cell > 0.0) system_.set_coarse_groups(group_rows_by_cell(cell * k_laplacian_.re), D, build);
 }
 
 template <int D>
@@ -370,7 +370,11 @@ void Solver<D>::predict_velocity() {
     return diag;
   });
   check_finite_system(system_, b_visc_.data(), D, "viscosity solve");
-  deflate_by_cells(s_.viscosity_deflation_cell);
+  // A viscosity that depends on the flow changes the matrix every step, and the prediction
+  // iterates; a constant one (water) mostly starts converged from u^n.
+  deflate_by_cells(s_.viscosity_deflation_cell, rheology_->depends_on_flow()
+                                                    ? SpdSystem::CoarseBuild::beside_check
+                                                    : SpdSystem::CoarseBuild::when_needed);
   system_.prepare(s_.viscosity_preconditioner);
   const auto st = system_.solve_prepared_interleaved<D>(b_visc_, x_visc_, s_.viscosity_tolerance,
                                                         s_.viscosity_max_iterations);
@@ -579,7 +583,7 @@ void Solver<D>::solve_pressure() {
   assemble();
   if (pin_ungrounded_clusters()) assemble();
   check_finite_system(system_, rhs_.data(), 1, "pressure Poisson solve");
-  deflate_by_cells(s_.ppe_deflation_cell);
+  deflate_by_cells(s_.ppe_deflation_cell, SpdSystem::CoarseBuild::beside_check);  // new source
   stats_.phase_seconds[phase_ppe_assembly] += seconds_since(assembly_start);
   // The tolerance is tied to the source: the solve stops when its residual is ppe_tolerance of
   // the source's norm, i.e. when all but that share of the divergence and compression that the

@@ -134,8 +134,9 @@ class Solver {
   // `size` wide over the domain, the occupied cells numbered in row order (into the system's
   // coarse_group_of_row()); returns how many.
   int group_rows_by_cell(double size);
-  // Deflates the next solve of system_ by cells `cell` Laplacian radii wide (0: not).
-  void deflate_by_cells(double cell);
+  // Deflates the next solve of system_ by cells `cell` Laplacian radii wide (0: not), its coarse
+  // space built as `build` says.
+  void deflate_by_cells(double cell, SpdSystem::CoarseBuild build);
   // Stops a solve before it starts when its matrix or right-hand side holds a NaN or Inf, naming
   // the particle of the first such row and the first non-finite field (b holds per_row
   // right-hand sides per row, interleaved).
