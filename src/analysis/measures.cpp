@@ -32,7 +32,7 @@ FlowMeasures measure_flow(const ParticleSet<D>& ps, const CaseInfo& info, double
   // One pass under OpenMP, every thread into its own bins and lists, merged in thread order: the
   // counts, reaches, maxima and sorted heights do not depend on the thread count, the kinetic
   // energy's sum on it only in its last digits (a diagnostic, measured every step).
-  struct Part {
+  struct alignas(64) Part {  // a cache line apart: every particle writes ke2 and max_speed
     std::vector<int> count;
     std::vector<double> reach;
     std::vector<double> column_y, band_y;  // heights in the column one spacing wide at the wall

@@ -72,7 +72,7 @@ struct Deflation {
   // thread: rows_of_thread), which start at az_outer[first_row] = base, and its partial sums of E
   // in `slots` (column, value) pairs per group (column -1: free). A Z stays in the parts: one
   // contiguous copy would cost 12 bytes an entry more at its peak (about 100 bytes a particle).
-  struct ThreadPart {
+  struct alignas(64) ThreadPart {
     int first_row = 0, end_row = 0, base = 0;
     std::vector<int> az_group, e_col;
     std::vector<double> az_val, e_val;
