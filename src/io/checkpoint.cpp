@@ -1,5 +1,7 @@
 #include "io/checkpoint.hpp"
 
+#include <omp.h>
+
 #include <fcntl.h>
 #include <fmt/format.h>
 #include <unistd.h>
@@ -256,13 +258,38 @@ template <int D>
 void store_particles(const ParticleSet<D>& ps, Checkpoint& c, Fields which) {
   BlockViews b;
   add_particle_views(ps, b, which);
+  // The copy runs under OpenMP in the static shares of the particle loops that wrote the fields
+  // last, so that each core copies what its own cache holds (one thread copying all of it waited
+  // on the other core's lines: the retry backup took 3 times as long on 2 threads as on 1).
+  struct Copy {
+    const void* from;
+    void* to;
+    std::size_t bytes;
+  };
+  std::vector<Copy> copies;
   for (const auto& [name, v] : b.reals) {
-    const auto* d = static_cast<const double*>(v.data);
-    c.reals[name].assign(d, d + v.count);
+    auto& to = c.reals[name];
+    to.resize(v.count);
+    copies.push_back({v.data, to.data(), v.count * sizeof(double)});
   }
   for (const auto& [name, v] : b.ints) {
-    const auto* d = static_cast<const std::int32_t*>(v.data);
-    c.ints[name].assign(d, d + v.count);
+    auto& to = c.ints[name];
+    to.resize(v.count);
+    copies.push_back({v.data, to.data(), v.count * sizeof(std::int32_t)});
+  }
+#pragma omp parallel
+  {
+    const auto nt = static_cast<std::size_t>(omp_get_num_threads());
+    const auto t = static_cast<std::size_t>(omp_get_thread_num());
+    for (const Copy& k : copies) {
+      // shares of whole cache lines
+      const std::size_t lines = (k.bytes + 63) / 64;
+      const std::size_t from = std::min(k.bytes, lines * t / nt * 64);
+      const std::size_t to = std::min(k.bytes, lines * (t + 1) / nt * 64);
+      if (to > from)
+        std::memcpy(static_cast<char*>(k.to) + from, static_cast<const char*>(k.from) + from,
+                    to - from);
+    }
   }
 }
 
