@@ -12,6 +12,7 @@
 #include <cmath>
 #include <cstdlib>
 #include <exception>
+#include <limits>
 #include <numeric>
 #include <stdexcept>
 #include <type_traits>
@@ -760,10 +761,13 @@ bool SpdSystem::finite(int r) const {
   return with_matrix([&](const auto& A) {
     const auto* val = A.valuePtr();
     const int k0 = r < 0 ? 0 : outer()[r], k1 = r < 0 ? outer()[rows()] : outer()[r + 1];
-    bool ok = true;
-#pragma omp parallel for schedule(static) reduction(&& : ok) if (r < 0)
-    for (int k = k0; k < k1; ++k) ok = ok && std::isfinite(val[k]);
-    return ok;
+    // |v| <= max is false for an infinity and for a NaN; without a branch the loop vectorises
+    // (with `ok && isfinite(v)` it took about a third of a product, every solve).
+    using T = std::decay_t<decltype(*val)>;
+    int ok = 1;
+#pragma omp parallel for schedule(static) reduction(& : ok) if (r < 0)
+    for (int k = k0; k < k1; ++k) ok &= std::abs(val[k]) <= std::numeric_limits<T>::max();
+    return ok != 0;
   });
 }
 
