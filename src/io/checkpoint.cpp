@@ -258,9 +258,9 @@ template <int D>
 void store_particles(const ParticleSet<D>& ps, Checkpoint& c, Fields which) {
   BlockViews b;
   add_particle_views(ps, b, which);
-  // The copy runs under OpenMP in the static shares of the particle loops that wrote the fields
-  // last, so that each core copies what its own cache holds (one thread copying all of it waited
-  // on the other core's lines: the retry backup took 3 times as long on 2 threads as on 1).
+  // The copy runs under OpenMP, each thread a static share of every field, as most particle
+  // loops share the particles: one thread copying all of it took 3 times as long on 2 threads
+  // as on 1 (the other core's writes), in shares 16% less (1.1e5 particles, 2026-12-18).
   struct Copy {
     const void* from;
     void* to;

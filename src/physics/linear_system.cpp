@@ -762,7 +762,7 @@ bool SpdSystem::finite(int r) const {
     const auto* val = A.valuePtr();
     const int k0 = r < 0 ? 0 : outer()[r], k1 = r < 0 ? outer()[rows()] : outer()[r + 1];
     // |v| <= max is false for an infinity and for a NaN; without a branch the loop vectorises
-    // (with `ok && isfinite(v)` it took about a third of a product, every solve).
+    // (with `ok && isfinite(v)` it took about half a product's time, before every solve).
     using T = std::decay_t<decltype(*val)>;
     int ok = 1;
 #pragma omp parallel for schedule(static) reduction(& : ok) if (r < 0)
