@@ -870,10 +870,8 @@ Deflation* SpdSystem::deflation_for(const double* b, const double* x, double tol
       const int first = beside && nt > 1 ? 1 : 0;
       std::array<double, 2 * K> sums{};
       if (t >= first) {
-        const auto share = [&](int u) {
-          return static_cast<int>(static_cast<long>(n) * (u - first) / (nt - first));
-        };
-        for (int i = share(t); i < share(t + 1); ++i) {
+        const auto [lo, hi] = rows_of_thread(outer, n, t - first, nt - first);
+        for (int i = lo; i < hi; ++i) {
           const auto ax = row_dot<K>(val, col, outer[i], outer[i + 1], x);
           for (int c = 0; c < K; ++c) {
             const double ri = b[i * K + c] - ax[c];
