@@ -66,7 +66,11 @@ endif()
 # cmake --build --preset fuzz; scripts/fuzz.sh runs it for a bounded time.
 option(GRANMPS_FUZZ "build the libFuzzer target of the case parser (clang)" OFF)
 if(GRANMPS_FUZZ)
-  add_executable(fuzz_case_parser tests/fuzz/fuzz_case_parser.cpp src/cases/params.cpp)
+  # The parser and what declares its keys: the key table, the case types and the rheology laws.
+  file(GLOB GRANMPS_PARSER_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/src/config/*.cpp
+       ${CMAKE_SOURCE_DIR}/src/cases/*.cpp ${CMAKE_SOURCE_DIR}/src/physics/rheology*.cpp
+       ${CMAKE_SOURCE_DIR}/src/physics/laws/*.cpp)
+  add_executable(fuzz_case_parser tests/fuzz/fuzz_case_parser.cpp ${GRANMPS_PARSER_SOURCES})
   target_include_directories(fuzz_case_parser PRIVATE ${CMAKE_SOURCE_DIR}/src)
   target_compile_options(fuzz_case_parser PRIVATE -fsanitize=fuzzer,address,undefined
                                                   -fno-sanitize-recover=undefined)

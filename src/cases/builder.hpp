@@ -25,7 +25,6 @@ struct CaseInfo {
   int max_retries = 4;                     // retries of a failed step, halving dt each time
   double spacing = 0.0;                    // m
   double gravity = 9.81;                   // |g|, m/s^2
-  bool granular = false;
 
   // Column (or, for a tank case, its first block): x = 0 at the back wall, or on the axis of a
   // symmetric column.

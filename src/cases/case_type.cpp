@@ -1,0 +1,47 @@
+#include "cases/case_type.hpp"
+
+#include <fmt/format.h>
+#include <algorithm>
+#include <stdexcept>
+
+#include "cases/lattice.hpp"
+
+namespace granmps {
+
+#define GRANMPS_CASE_TYPE(type) const CaseType& type##_case();
+#include "cases/case_types.def"
+#undef GRANMPS_CASE_TYPE
+
+const std::vector<const CaseType*>& case_types() {
+  static const std::vector<const CaseType*> types = {
+#define GRANMPS_CASE_TYPE(type) &type##_case(),
+#include "cases/case_types.def"
+#undef GRANMPS_CASE_TYPE
+  };
+  return types;
+}
+
+const CaseType& case_type(const std::string& name) {
+  for (const CaseType* t : case_types())
+    if (t->name == name) return *t;
+  throw std::logic_error(fmt::format("no case type \"{}\" is registered", name));
+}
+
+bool CaseType::reads(const std::string& key) const {
+  return std::any_of(keys.begin(), keys.end(), [&](const KeySpec& k) { return k.key == key; }) ||
+         std::find(shared_keys.begin(), shared_keys.end(), key) != shared_keys.end();
+}
+
+template <int D>
+int width_spacings(const CaseParams& p, double l0, const char* missing) {
+  if constexpr (D == 3) {
+    if (!p.given("tank.width")) p.fail("tank.width", missing);
+    return whole_spacings(p, "tank.width", p.number("tank.width"), l0);
+  }
+  return 0;
+}
+
+template int width_spacings<2>(const CaseParams&, double, const char*);
+template int width_spacings<3>(const CaseParams&, double, const char*);
+
+}  // namespace granmps

@@ -1,0 +1,49 @@
+#include "physics/rheology_law.hpp"
+
+#include <fmt/format.h>
+#include <algorithm>
+#include <stdexcept>
+
+namespace granmps {
+
+#define GRANMPS_RHEOLOGY(law) const RheologyLaw& law##_law();
+#include "physics/laws/laws.def"
+#undef GRANMPS_RHEOLOGY
+
+const std::vector<const RheologyLaw*>& rheology_laws() {
+  static const std::vector<const RheologyLaw*> laws = {
+#define GRANMPS_RHEOLOGY(law) &law##_law(),
+#include "physics/laws/laws.def"
+#undef GRANMPS_RHEOLOGY
+  };
+  return laws;
+}
+
+const RheologyLaw& rheology_law(const std::string& name) {
+  for (const RheologyLaw* law : rheology_laws())
+    if (law->name == name) return *law;
+  throw std::logic_error(fmt::format("no rheology law \"{}\" is registered", name));
+}
+
+bool RheologyLaw::reads(const std::string& key) const {
+  return std::any_of(keys.begin(), keys.end(), [&](const KeySpec& k) { return k.key == key; }) ||
+         std::find(shared_keys.begin(), shared_keys.end(), key) != shared_keys.end();
+}
+
+void reject_fluid_density(const CaseParams& p) {
+  if (p.given("material.density"))
+    p.fail("material.density", fmt::format("not used by {}: the bulk density is packing_fraction "
+                                           "* grain_density",
+                                           p.string("material.rheology")));
+}
+
+double grain_bulk_density(const CaseParams& p) {
+  return p.number("material.packing_fraction") * p.number("material.grain_density");
+}
+
+PlasticRegularisation read_regularisation(const CaseParams& p) {
+  return {p.choice<Regularisation>("material.regularisation"), p.number("material.eta_max"),
+          p.number("material.smooth_rate")};
+}
+
+}  // namespace granmps
