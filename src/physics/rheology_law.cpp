@@ -37,6 +37,10 @@ void reject_fluid_density(const CaseParams& p) {
                                            p.string("material.rheology")));
 }
 
+double fluid_density(const CaseParams& p) {
+  return p.given("material.density") ? p.number("material.density") : 1000.0;
+}
+
 double grain_bulk_density(const CaseParams& p) {
   return p.number("material.packing_fraction") * p.number("material.grain_density");
 }

@@ -33,6 +33,8 @@ const RheologyLaw& rheology_law(const std::string& name);
 
 // Fails on material.density for a law whose density comes from the grains (rho_b = phi_0 rho_s).
 void reject_fluid_density(const CaseParams& p);
+// The density of a fluid: material.density, 1000 kg/m^3 where not given.
+double fluid_density(const CaseParams& p);
 // The bulk density phi_0 rho_s of a granular material, kg/m^3.
 double grain_bulk_density(const CaseParams& p);
 // material.regularisation with its eta_max and smooth_rate, shared by the yield-stress laws.

@@ -15,10 +15,7 @@ const RheologyLaw& newtonian_law() {
                           "Newtonian viscosity")},
       .shared_keys = {},
       .check = nullptr,
-      .density =
-          [](const CaseParams& p) {
-            return p.given("material.density") ? p.number("material.density") : 1000.0;
-          },
+      .density = fluid_density,
       .make = [](const CaseParams& p) -> std::unique_ptr<Rheology> {
         return std::make_unique<Newtonian>(p.number("material.viscosity"));
       }};
