@@ -9,10 +9,10 @@
 #include "io/checkpoint.hpp"
 #include "io/render.hpp"
 #include "io/scripts.hpp"
-#include "solver/bench.hpp"
-#include "solver/run.hpp"
+#include "commands/bench.hpp"
+#include "commands/run.hpp"
 #include "solver/solver.hpp"
-#include "solver/sweep.hpp"
+#include "commands/sweep.hpp"
 
 using namespace granmps;
 

@@ -22,7 +22,7 @@
 
 #include "cases/params.hpp"
 #include "io/vtu_reader.hpp"
-#include "solver/run.hpp"
+#include "commands/run.hpp"
 #include "solver/solver.hpp"
 
 namespace granmps::testing {

@@ -8,7 +8,7 @@
 #include <fmt/format.h>
 
 #include "run_helpers.hpp"
-#include "solver/bench.hpp"
+#include "commands/bench.hpp"
 
 namespace granmps {
 namespace {

@@ -26,7 +26,7 @@
 #include "cases/params.hpp"
 #include "io/vtu_reader.hpp"
 #include "run_helpers.hpp"
-#include "solver/run.hpp"
+#include "commands/run.hpp"
 #include "solver/solver.hpp"
 
 namespace granmps {

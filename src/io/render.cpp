@@ -18,7 +18,7 @@
 
 #include "io/process.hpp"
 #include "io/scripts.hpp"
-#include "solver/run.hpp"
+#include "core/exit_codes.hpp"
 
 namespace granmps {
 

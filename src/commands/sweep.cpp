@@ -1,4 +1,4 @@
-#include "solver/sweep.hpp"
+#include "commands/sweep.hpp"
 
 #include <fmt/format.h>
 #include <omp.h>
@@ -14,7 +14,7 @@
 #include "io/atomic_file.hpp"
 #include "io/process.hpp"
 #include "io/scripts.hpp"
-#include "solver/run.hpp"
+#include "commands/run.hpp"
 
 namespace granmps {
 

@@ -1,4 +1,4 @@
-#include "solver/bench.hpp"
+#include "commands/bench.hpp"
 
 #include <fmt/format.h>
 #include <omp.h>

@@ -1,4 +1,4 @@
-#include "solver/run.hpp"
+#include "commands/run.hpp"
 
 #include <fmt/format.h>
 #include <omp.h>
