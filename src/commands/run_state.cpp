@@ -1,0 +1,42 @@
+#include "commands/run_state.hpp"
+
+#include <cstdint>
+
+namespace granmps {
+
+void LoopState::store(Checkpoint& c) const {
+  c.reals["run/counters"] = {steps, ppe_iterations, viscosity_iterations, retried_steps, escaped};
+  c.reals["run/next_output"] = {next_output};
+  c.reals["run/wall_seconds"] = {wall_seconds};
+  c.reals["run/loop_seconds"] = {loop_seconds};
+  c.ints["run/frame"] = {static_cast<std::int32_t>(frame)};
+  c.ints["run/next_profile"] = {static_cast<std::int32_t>(next_profile)};
+  c.ints["run/series_rows"] = {static_cast<std::int32_t>(series_rows)};
+  c.reals["run/stop_time"] = {stop.peak, stop.stop};
+  c.reals["run/phase_seconds"] = phase_seconds;
+}
+
+void LoopState::load(const Checkpoint& c) {
+  const auto& k = c.real_block("run/counters");
+  if (k.size() != 5) throw CheckpointError(c.source.string() + ": malformed run counters");
+  steps = k[0];
+  ppe_iterations = k[1];
+  viscosity_iterations = k[2];
+  retried_steps = k[3];
+  escaped = k[4];
+  next_output = c.real("run/next_output");
+  wall_seconds = c.real("run/wall_seconds");
+  loop_seconds = c.real("run/loop_seconds");
+  frame = c.integer("run/frame");
+  next_profile = c.integer("run/next_profile");
+  series_rows = c.integer("run/series_rows");
+  const auto& k_stop = c.real_block("run/stop_time");
+  if (k_stop.size() != 2) throw CheckpointError(c.source.string() + ": malformed stop time");
+  stop.peak = k_stop[0];
+  stop.stop = k_stop[1];
+  phase_seconds = c.real_block("run/phase_seconds");
+  if (phase_seconds.size() != phase_count + 2)
+    throw CheckpointError(c.source.string() + ": malformed phase timings");
+}
+
+}  // namespace granmps

@@ -1,0 +1,50 @@
+// What `granmps run` carries from step to step besides the particles and the solver's clock:
+// counters, output schedule, the stop time and the phase timings. All of it goes into the
+// checkpoint, so that a restarted run continues bit-identically.
+#pragma once
+#include <cmath>
+#include <vector>
+
+#include "io/checkpoint.hpp"
+#include "solver/solver.hpp"
+
+namespace granmps {
+
+// The stop time, followed step by step without keeping the history (memory stays flat on long
+// runs): the first time after the kinetic-energy peak from which the energy stays below
+// fraction * peak; NaN while it is still above.
+struct StopTime {
+  double fraction = 1e-3;
+  double peak = -1.0;  // largest kinetic energy so far
+  double stop = std::nan("");
+
+  void add(double t, double ke) {
+    if (ke > peak) {
+      peak = ke;
+      stop = std::nan("");
+    } else if (ke >= fraction * peak) {
+      stop = std::nan("");
+    } else if (std::isnan(stop)) {
+      stop = t;  // the first sample below after the last one above
+    }
+  }
+};
+
+struct LoopState {
+  double steps = 0, ppe_iterations = 0, viscosity_iterations = 0, retried_steps = 0, escaped = 0;
+  double next_output = 0.0;   // s
+  double wall_seconds = 0.0;  // before this invocation (a restarted run)
+  double loop_seconds = 0.0;  // of the time loop, before this invocation
+  long frame = 0, next_profile = 0, series_rows = 0;
+  StopTime stop;
+  // Wall s per solver phase, then output (frames, series, profiles, checkpoints) and the
+  // per-step backup of the state for retries.
+  std::vector<double> phase_seconds = std::vector<double>(phase_count + 2, 0.0);
+
+  // The "run/..." blocks of a checkpoint.
+  void store(Checkpoint& c) const;
+  // Throws CheckpointError when a block is missing or has the wrong size.
+  void load(const Checkpoint& c);
+};
+
+}  // namespace granmps
