@@ -146,8 +146,7 @@ void print_row(const nlohmann::json& r) {
 
 // How much the threads slow each other on this machine: the time of a compute loop that stays in
 // the core's own cache, with `threads` copies run at once, over its time alone (the slowest
-// copy's; 1 when the cores are the machine's own). On the shared two-core machines of this
-// project it was 1.1-1.4 at times (2026-12-17), and the two-thread figures then fall with it.
+// copy's; 1 when the cores are the machine's own). The two-thread figures fall as it rises.
 double concurrent_slowdown(int threads) {
   const auto loop_seconds = [] {
     const auto start = std::chrono::steady_clock::now();
@@ -189,94 +188,84 @@ double memory_bandwidth(int threads) {
                        : 0.0;
 }
 
-}  // namespace
-
-std::size_t median_run(const std::vector<double>& seconds) {
-  if (seconds.empty()) throw std::invalid_argument("median_run: no runs");
-  std::vector<std::size_t> by_time(seconds.size());
-  for (std::size_t k = 0; k < by_time.size(); ++k) by_time[k] = k;
-  std::stable_sort(by_time.begin(), by_time.end(),
-                   [&](std::size_t a, std::size_t b) { return seconds[a] < seconds[b]; });
-  return by_time[(by_time.size() - 1) / 2];
+// A short dam break of about n water particles: l0 = 1/k m with k = round(sqrt(n/2)), so that
+// N = 2 k^2 and the tank and the column are whole numbers of spacings; `steps` steps from rest
+// (dt is then the force-number limit 0.025 sqrt(l0/g)), without frames or checkpoints.
+std::vector<std::string> short_dambreak(double n, int steps) {
+  const double l0 = 1.0 / std::round(std::sqrt(n / 2.0));
+  const double end = steps * 0.025 * std::sqrt(l0 / 9.81);
+  return std::vector<std::string>{fmt::format("numerics.spacing={:.17g}", l0),
+                                  fmt::format("case.end_time={:.6g}", end),
+                                  fmt::format("output.interval={:.6g}", end), "output.vtu=false",
+                                  "output.checkpoint_wall_interval=0"};
 }
 
-int run_bench(const BenchOptions& opt) {
+// The overrides sets followed by those of the solver variant v.
+std::vector<std::string> with(std::vector<std::string> sets, const SolverVariant& v) {
+  sets.insert(sets.end(), v.sets.begin(), v.sets.end());
+  return sets;
+}
+
+// What the bench runs: the records one after another, then the 1- and 2-thread pairs.
+struct BenchPlan {
+  std::vector<BenchRun> runs;
+  std::vector<std::array<BenchRun, 2>> speedup_pairs;
+  double n_speedup = 0.0;  // particles of the speed-up runs
+};
+
+BenchPlan bench_plan(const BenchOptions& opt, int threads) {
   const fs::path cases = fs::path(GRANMPS_SOURCE_DIR) / "cases" / "bench";
   const fs::path dambreak = cases / "dambreak_21k.toml";
   const fs::path column = cases / "column_5k.toml";
-  const int threads = opt.threads > 0 ? opt.threads : omp_get_num_procs();
-  std::vector<BenchRun> runs;
+  BenchPlan plan;
   // The peers' problems at their own simulated times (the quick bench: a tenth of it).
-  runs.push_back(
+  plan.runs.push_back(
       {"dambreak_21k", dambreak,
        opt.quick ? std::vector<std::string>{"case.end_time=0.2"} : std::vector<std::string>{},
        threads});
-  runs.push_back(
+  plan.runs.push_back(
       {"column_5k", column,
        opt.quick ? std::vector<std::string>{"case.end_time=0.08"} : std::vector<std::string>{},
        threads});
-  // A short dam break of about n water particles: l0 = 1/k m with k = round(sqrt(n/2)), so that
-  // N = 2 k^2 and the tank and the column are whole numbers of spacings; `steps` steps from rest
-  // (dt is then the force-number limit 0.025 sqrt(l0/g)), without frames or checkpoints.
-  const auto short_dambreak = [](double n, int steps) {
-    const double l0 = 1.0 / std::round(std::sqrt(n / 2.0));
-    const double end = steps * 0.025 * std::sqrt(l0 / 9.81);
-    return std::vector<std::string>{fmt::format("numerics.spacing={:.17g}", l0),
-                                    fmt::format("case.end_time={:.6g}", end),
-                                    fmt::format("output.interval={:.6g}", end), "output.vtu=false",
-                                    "output.checkpoint_wall_interval=0"};
-  };
   // The size sweep with each PPE solver, to choose by measurement; 5e3 and 5e4 are the sizes
   // issue #2 asks the bench for.
   const std::vector<double> sizes = opt.quick ? std::vector<double>{1e3, 5e3, 1e4}
                                               : std::vector<double>{1e3, 5e3, 1e4, 5e4, 1e5, 1e6};
-  const auto with = [](std::vector<std::string> sets, const SolverVariant& v) {
-    sets.insert(sets.end(), v.sets.begin(), v.sets.end());
-    return sets;
-  };
   for (const auto& v : solver_variants())
     for (double n : sizes)
-      runs.push_back({fmt::format("dambreak_N{:.0e}", n), dambreak,
-                      with(short_dambreak(n, n >= 1e6 ? 5 : 20), v), threads, v.name,
-                      n >= 1e6 ? 1 : opt.repeat});
+      plan.runs.push_back({fmt::format("dambreak_N{:.0e}", n), dambreak,
+                           with(short_dambreak(n, n >= 1e6 ? 5 : 20), v), threads, v.name,
+                           n >= 1e6 ? 1 : opt.repeat});
   // The thread speed-up at about 1e5 particles, with each solver (hypre's AMG runs on one
   // thread: Debian builds it without OpenMP).
-  // The 1- and 2-thread runs alternate, pair by pair, so that a change of the machine's state
-  // between them (the second core's share moves from minute to minute here) falls on both.
-  const double n_speedup = opt.quick ? 1e4 : 1e5;
-  std::vector<std::array<BenchRun, 2>> speedup_pairs;
+  plan.n_speedup = opt.quick ? 1e4 : 1e5;
   for (const auto& v : solver_variants()) {
     std::array<BenchRun, 2> pair;
     for (int t : {1, 2})
-      pair[static_cast<std::size_t>(t - 1)] = {fmt::format("speedup_N{:.0e}_t{}", n_speedup, t),
-                                               dambreak,
-                                               with(short_dambreak(n_speedup, 20), v),
-                                               t,
-                                               v.name,
-                                               opt.repeat};
-    speedup_pairs.push_back(pair);
+      pair[static_cast<std::size_t>(t - 1)] = {
+          fmt::format("speedup_N{:.0e}_t{}", plan.n_speedup, t),
+          dambreak,
+          with(short_dambreak(plan.n_speedup, 20), v),
+          t,
+          v.name,
+          opt.repeat};
+    plan.speedup_pairs.push_back(pair);
   }
+  return plan;
+}
 
-  const fs::path dir = fs::temp_directory_path() / fmt::format("granmps_bench_{}", ::getpid());
-  fs::create_directories(dir);
-  fmt::print(
-      "{:<22} {:>8} {:>9} {:>3} {:>6} {:>9} {:>9} {:>9} {:>7} {:>6} {:>7} {:>6}  {:>4} {:>4} "
-      "{:>4} {:>4} {:>4} {:>4} {:>4}\n",
-      "case", "solver", "particles", "thr", "steps", "p-steps/s", "best", "wall/sim", "PPE it",
-      "visc it", "wall s", "B/part", "nb%", "rh%", "vis%", "asm%", "ppe%", "cor%", "out%");
-  const double slowdown_before = concurrent_slowdown(threads);
-  const double bandwidth_before = memory_bandwidth(threads);
-  nlohmann::json records = nlohmann::json::array();
-  for (const auto& b : runs) {
-    records.push_back(run_one(b, dir));
-    print_row(records.back());
-  }
-  // Per solver, the ratio of each pair's loop times (1 thread over 2).
+// The 1- and 2-thread runs alternate, pair by pair, so that a change of the machine's state
+// between them (on a shared machine the second core's share moves from minute to minute) falls
+// on both. Appends the records of each pair to records; returns, per solver, the ratio of each
+// pair's loop times (1 thread over 2).
+std::vector<std::vector<double>> run_speedup_pairs(
+    const std::vector<std::array<BenchRun, 2>>& pairs, int repeat, const fs::path& dir,
+    nlohmann::json& records) {
   std::vector<std::vector<double>> pair_ratios;
-  for (const auto& pair : speedup_pairs) {
+  for (const auto& pair : pairs) {
     std::array<ChildRuns, 2> runs_of;
     std::vector<double> ratios;
-    for (int k = 0; k < opt.repeat; ++k) {
+    for (int k = 0; k < repeat; ++k) {
       for (std::size_t t = 0; t < 2; ++t)
         runs_of[t].push_back(run_child(pair[t], dir / pair[t].label));
       const double t1 = runs_of[0].back().first["loop_wall_seconds"].get<double>();
@@ -289,58 +278,52 @@ int run_bench(const BenchOptions& opt) {
     }
     pair_ratios.push_back(ratios);
   }
-  fs::remove_all(dir);
+  return pair_ratios;
+}
 
-  const double slowdown_after = concurrent_slowdown(threads);
-  const double bandwidth_after = memory_bandwidth(threads);
-  nlohmann::json derived;
-  derived["speedup_particles"] = n_speedup;
-  derived["concurrent_slowdown_before"] = slowdown_before;
-  derived["concurrent_slowdown_after"] = slowdown_after;
-  derived["memory_bandwidth_gb_s_before"] = bandwidth_before;
-  derived["memory_bandwidth_gb_s_after"] = bandwidth_after;
-  std::string speedups, exponents;
-  for (std::size_t vi = 0; vi < solver_variants().size(); ++vi) {
-    const SolverVariant& v = solver_variants()[vi];
-    double t1 = 0, t2 = 0, best1 = 0, best2 = 0;
-    std::vector<double> n, t;
-    for (const auto& r : records) {
-      if (r["solver"] != v.name) continue;
-      const auto label = r["case"].get<std::string>();
-      if (label.rfind("speedup_", 0) == 0) {
-        const bool one = r["threads"].get<int>() == 1;
-        (one ? t1 : t2) = r["loop_wall_seconds"].get<double>();
-        (one ? best1 : best2) = r["loop_wall_seconds_best"].get<double>();
-      }
-      if (label.rfind("dambreak_N", 0) == 0) {
-        n.push_back(r["particles"].get<double>());
-        t.push_back(r["ppe_solve_seconds_per_step"].get<double>());
-      }
+// The derived figures of one solver variant: its speed-up from 1 to 2 threads (the median of the
+// pairs' ratios, the ratio of the median runs, of the best runs) and the exponent of its PPE solve
+// time per step against N; into derived, and as text appended to speedups and exponents.
+void derive_solver_figures(const SolverVariant& v, const nlohmann::json& records,
+                           const std::vector<double>& ratios, nlohmann::json& derived,
+                           std::string& speedups, std::string& exponents) {
+  double t1 = 0, t2 = 0, best1 = 0, best2 = 0;
+  std::vector<double> n, t;
+  for (const auto& r : records) {
+    if (r["solver"] != v.name) continue;
+    const auto label = r["case"].get<std::string>();
+    if (label.rfind("speedup_", 0) == 0) {
+      const bool one = r["threads"].get<int>() == 1;
+      (one ? t1 : t2) = r["loop_wall_seconds"].get<double>();
+      (one ? best1 : best2) = r["loop_wall_seconds_best"].get<double>();
     }
-    const std::vector<double>& ratios = pair_ratios[vi];
-    const double speedup = ratios[median_run(ratios)];
-    const double of_medians = t2 > 0 ? t1 / t2 : 0.0, exponent = log_log_slope(n, t);
-    const double speedup_best = best2 > 0 ? best1 / best2 : 0.0;
-    derived["speedup_1_to_2_threads_" + v.name] = speedup;
-    derived["speedup_1_to_2_threads_pairs_" + v.name] = ratios;
-    derived["speedup_1_to_2_threads_of_medians_" + v.name] = of_medians;
-    derived["speedup_1_to_2_threads_best_" + v.name] = speedup_best;
-    derived["ppe_solve_time_exponent_" + v.name] = exponent;
-    speedups +=
-        fmt::format("{}{:.2f}x (medians' ratio {:.2f}x, best runs' {:.2f}x; {})",
-                    speedups.empty() ? "" : "; ", speedup, of_medians, speedup_best, v.name);
-    exponents += fmt::format("{}{:.2f} ({})", exponents.empty() ? "" : ", ", exponent, v.name);
+    if (label.rfind("dambreak_N", 0) == 0) {
+      n.push_back(r["particles"].get<double>());
+      t.push_back(r["ppe_solve_seconds_per_step"].get<double>());
+    }
   }
+  const double speedup = ratios[median_run(ratios)];
+  const double of_medians = t2 > 0 ? t1 / t2 : 0.0, exponent = log_log_slope(n, t);
+  const double speedup_best = best2 > 0 ? best1 / best2 : 0.0;
+  derived["speedup_1_to_2_threads_" + v.name] = speedup;
+  derived["speedup_1_to_2_threads_pairs_" + v.name] = ratios;
+  derived["speedup_1_to_2_threads_of_medians_" + v.name] = of_medians;
+  derived["speedup_1_to_2_threads_best_" + v.name] = speedup_best;
+  derived["ppe_solve_time_exponent_" + v.name] = exponent;
+  speedups += fmt::format("{}{:.2f}x (medians' ratio {:.2f}x, best runs' {:.2f}x; {})",
+                          speedups.empty() ? "" : "; ", speedup, of_medians, speedup_best, v.name);
+  exponents += fmt::format("{}{:.2f} ({})", exponents.empty() ? "" : ", ", exponent, v.name);
+}
+
+void print_header() {
   fmt::print(
-      "\nspeed-up from 1 to 2 threads at N = {:.0e} (the median of {} pairs' ratios, each pair's "
-      "runs back to back): {}\n",
-      n_speedup, opt.repeat, speedups);
-  fmt::print("PPE solve time per step ~ N^p over the sweep: p = {}\n", exponents);
-  fmt::print(
-      "machine: {} copies of a compute loop run at once took {:.2f}x its time alone before the "
-      "runs and {:.2f}x after (1.00: the cores do not slow each other); memory bandwidth on {} "
-      "threads {:.1f} GB/s before and {:.1f} GB/s after\n",
-      threads, slowdown_before, slowdown_after, threads, bandwidth_before, bandwidth_after);
+      "{:<22} {:>8} {:>9} {:>3} {:>6} {:>9} {:>9} {:>9} {:>7} {:>6} {:>7} {:>6}  {:>4} {:>4} "
+      "{:>4} {:>4} {:>4} {:>4} {:>4}\n",
+      "case", "solver", "particles", "thr", "steps", "p-steps/s", "best", "wall/sim", "PPE it",
+      "visc it", "wall s", "B/part", "nb%", "rh%", "vis%", "asm%", "ppe%", "cor%", "out%");
+}
+
+void print_legend() {
   fmt::print(
       "Columns: p-steps/s = particle-steps per second of the time loop (the run of median loop "
       "time of those repeated, --repeat; the set-up and the state at t = 0 are not steps); best "
@@ -349,6 +332,70 @@ int run_bench(const BenchOptions& opt) {
       "particle (bytes); the last seven: "
       "share of the loop's wall time in neighbours, rheology, viscosity solve, PPE assembly, PPE "
       "solve, correction and output (%).\n");
+}
+
+// The machine's state around the runs: the in-cache slowdown and the memory bandwidth.
+struct MachineState {
+  double slowdown = 0.0;
+  double bandwidth = 0.0;  // GB/s
+};
+
+MachineState machine_state(int threads) {
+  MachineState m;
+  m.slowdown = concurrent_slowdown(threads);
+  m.bandwidth = memory_bandwidth(threads);
+  return m;
+}
+
+}  // namespace
+
+std::size_t median_run(const std::vector<double>& seconds) {
+  if (seconds.empty()) throw std::invalid_argument("median_run: no runs");
+  std::vector<std::size_t> by_time(seconds.size());
+  for (std::size_t k = 0; k < by_time.size(); ++k) by_time[k] = k;
+  std::stable_sort(by_time.begin(), by_time.end(),
+                   [&](std::size_t a, std::size_t b) { return seconds[a] < seconds[b]; });
+  return by_time[(by_time.size() - 1) / 2];
+}
+
+int run_bench(const BenchOptions& opt) {
+  const int threads = opt.threads > 0 ? opt.threads : omp_get_num_procs();
+  const BenchPlan plan = bench_plan(opt, threads);
+  const fs::path dir = fs::temp_directory_path() / fmt::format("granmps_bench_{}", ::getpid());
+  fs::create_directories(dir);
+  print_header();
+  const MachineState before = machine_state(threads);
+  nlohmann::json records = nlohmann::json::array();
+  for (const auto& b : plan.runs) {
+    records.push_back(run_one(b, dir));
+    print_row(records.back());
+  }
+  const std::vector<std::vector<double>> pair_ratios =
+      run_speedup_pairs(plan.speedup_pairs, opt.repeat, dir, records);
+  fs::remove_all(dir);
+  const MachineState after = machine_state(threads);
+
+  nlohmann::json derived;
+  derived["speedup_particles"] = plan.n_speedup;
+  derived["concurrent_slowdown_before"] = before.slowdown;
+  derived["concurrent_slowdown_after"] = after.slowdown;
+  derived["memory_bandwidth_gb_s_before"] = before.bandwidth;
+  derived["memory_bandwidth_gb_s_after"] = after.bandwidth;
+  std::string speedups, exponents;
+  for (std::size_t vi = 0; vi < solver_variants().size(); ++vi)
+    derive_solver_figures(solver_variants()[vi], records, pair_ratios[vi], derived, speedups,
+                          exponents);
+  fmt::print(
+      "\nspeed-up from 1 to 2 threads at N = {:.0e} (the median of {} pairs' ratios, each pair's "
+      "runs back to back): {}\n",
+      plan.n_speedup, opt.repeat, speedups);
+  fmt::print("PPE solve time per step ~ N^p over the sweep: p = {}\n", exponents);
+  fmt::print(
+      "machine: {} copies of a compute loop run at once took {:.2f}x its time alone before the "
+      "runs and {:.2f}x after (1.00: the cores do not slow each other); memory bandwidth on {} "
+      "threads {:.1f} GB/s before and {:.1f} GB/s after\n",
+      threads, before.slowdown, after.slowdown, threads, before.bandwidth, after.bandwidth);
+  print_legend();
   if (!opt.json_file.empty()) {
     nlohmann::json j;
     j["records"] = records;

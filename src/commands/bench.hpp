@@ -13,9 +13,8 @@ struct BenchOptions {
   bool quick = false;     // small sizes and short simulated times only
   std::string json_file;  // also write the records here
   // Runs of each short case (the size sweep below 1e6 and the speed-up): the record is the run of
-  // median loop time, with every run's time and the best. On these shared two-core machines the
-  // same run's wall time moves by up to 40% from minute to minute (2026-12-17), so one run says
-  // little about the code.
+  // median loop time, with every run's time and the best. On a shared machine the same run's wall
+  // time moves from minute to minute, so one run says little about the code.
   int repeat = 3;
 };
 

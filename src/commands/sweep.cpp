@@ -11,10 +11,11 @@
 #include <stdexcept>
 
 #include "cases/params.hpp"
+#include "commands/run.hpp"
+#include "core/exit_codes.hpp"
 #include "io/atomic_file.hpp"
 #include "io/process.hpp"
 #include "io/scripts.hpp"
-#include "commands/run.hpp"
 
 namespace granmps {
 
@@ -39,45 +40,11 @@ std::string file_safe(const std::string& v) {
   return s;
 }
 
-}  // namespace
-
-int run_sweep(const SweepOptions& opt) {
-  const std::size_t eq = opt.vary.find('=');
-  if (eq == std::string::npos || eq == 0 || eq + 1 >= opt.vary.size())
-    throw CaseError(fmt::format("--vary {}: expected key=v1,v2,...", opt.vary));
-  const std::string key = opt.vary.substr(0, eq);
-  const std::vector<std::string> values = split(opt.vary.substr(eq + 1), ',');
-  if (values.empty()) throw CaseError(fmt::format("--vary {}: no values", opt.vary));
-
-  // Every variant must be a valid case before any run starts.
-  std::vector<CaseParams> variants;
-  for (const auto& v : values) {
-    std::vector<std::string> sets = opt.sets;
-    sets.push_back(fmt::format("{}={}", key, v));
-    variants.push_back(parse_case(opt.case_file, sets));
-  }
-  const fs::path dir = opt.out_dir.empty()
-                           ? fs::path(default_run_dir(variants[0]).string() + "_sweep")
-                           : fs::path(opt.out_dir);
-  if (fs::exists(dir) && !fs::is_empty(dir)) {
-    if (!opt.force)
-      throw std::runtime_error(fmt::format(
-          "{}: the sweep directory exists; pass --force to overwrite it", dir.string()));
-    fs::remove_all(dir);
-  }
-  fs::create_directories(dir);
-
-  const int budget = opt.threads > 0 ? opt.threads : omp_get_num_procs();
-  const int jobs = std::max(1, std::min<int>(opt.jobs, static_cast<int>(values.size())));
-  const int threads_each = std::max(1, budget / jobs);
-  fmt::print(
-      stderr,
-      "granmps sweep: {} runs of {} over {} = {}, {} at a time with {} thread{} each -> {}\n",
-      values.size(), opt.case_file, key, opt.vary.substr(eq + 1), jobs, threads_each,
-      threads_each == 1 ? "" : "s", dir.string());
-
-  std::vector<fs::path> run_dirs;
-  for (const auto& v : values) run_dirs.push_back(dir / file_safe(fmt::format("{}={}", key, v)));
+// Runs granmps run for every value, `jobs` at a time with threads_each threads each; returns
+// their exit statuses.
+std::vector<int> run_variants(const SweepOptions& opt, const std::string& key,
+                              const std::vector<std::string>& values,
+                              const std::vector<fs::path>& run_dirs, int jobs, int threads_each) {
   std::map<pid_t, std::size_t> running;
   std::vector<int> status(values.size(), -1);
   std::size_t next = 0;
@@ -102,8 +69,15 @@ int run_sweep(const SweepOptions& opt) {
     running.erase(running.begin());
     fmt::print(stderr, "  finished {} = {} (exit {})\n", key, values[i], status[i]);
   }
+  return status;
+}
 
-  // The table: the varied value, then the key results of every run.
+// The table: the varied value, then the key results of every run, on stdout and in
+// dir/sweep.csv, with a plot against aspect ratio when every run is a column. Returns whether
+// every run completed.
+bool write_table(const fs::path& dir, const std::string& key,
+                 const std::vector<std::string>& values, const std::vector<fs::path>& run_dirs,
+                 const std::vector<int>& status) {
   const std::vector<std::string> figures = {"aspect_ratio",      "runout",  "final_height_over_L0",
                                             "final_height_m",    "front_m", "stop_time_star",
                                             "simulated_seconds", "steps",   "wall_seconds"};
@@ -145,7 +119,50 @@ int run_sweep(const SweepOptions& opt) {
     if (plot_sweep(dir / "sweep.csv", dir / "sweep.png") == 0)
       fmt::print("plot: {}\n", (dir / "sweep.png").string());
   }
-  return all_ok ? exit_ok : exit_numerical;
+  return all_ok;
+}
+
+}  // namespace
+
+int run_sweep(const SweepOptions& opt) {
+  const std::size_t eq = opt.vary.find('=');
+  if (eq == std::string::npos || eq == 0 || eq + 1 >= opt.vary.size())
+    throw CaseError(fmt::format("--vary {}: expected key=v1,v2,...", opt.vary));
+  const std::string key = opt.vary.substr(0, eq);
+  const std::vector<std::string> values = split(opt.vary.substr(eq + 1), ',');
+  if (values.empty()) throw CaseError(fmt::format("--vary {}: no values", opt.vary));
+
+  // Every variant must be a valid case before any run starts.
+  std::vector<CaseParams> variants;
+  for (const auto& v : values) {
+    std::vector<std::string> sets = opt.sets;
+    sets.push_back(fmt::format("{}={}", key, v));
+    variants.push_back(parse_case(opt.case_file, sets));
+  }
+  const fs::path dir = opt.out_dir.empty()
+                           ? fs::path(default_run_dir(variants[0]).string() + "_sweep")
+                           : fs::path(opt.out_dir);
+  if (fs::exists(dir) && !fs::is_empty(dir)) {
+    if (!opt.force)
+      throw std::runtime_error(fmt::format(
+          "{}: the sweep directory exists; pass --force to overwrite it", dir.string()));
+    fs::remove_all(dir);
+  }
+  fs::create_directories(dir);
+
+  const int budget = opt.threads > 0 ? opt.threads : omp_get_num_procs();
+  const int jobs = std::max(1, std::min<int>(opt.jobs, static_cast<int>(values.size())));
+  const int threads_each = std::max(1, budget / jobs);
+  fmt::print(
+      stderr,
+      "granmps sweep: {} runs of {} over {} = {}, {} at a time with {} thread{} each -> {}\n",
+      values.size(), opt.case_file, key, opt.vary.substr(eq + 1), jobs, threads_each,
+      threads_each == 1 ? "" : "s", dir.string());
+
+  std::vector<fs::path> run_dirs;
+  for (const auto& v : values) run_dirs.push_back(dir / file_safe(fmt::format("{}={}", key, v)));
+  const std::vector<int> status = run_variants(opt, key, values, run_dirs, jobs, threads_each);
+  return write_table(dir, key, values, run_dirs, status) ? exit_ok : exit_numerical;
 }
 
 }  // namespace granmps
