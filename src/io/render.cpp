@@ -16,9 +16,9 @@
 
 #include <nlohmann/json.hpp>
 
+#include "core/exit_codes.hpp"
 #include "io/process.hpp"
 #include "io/scripts.hpp"
-#include "core/exit_codes.hpp"
 
 namespace granmps {
 
@@ -234,6 +234,182 @@ void remove_old_pictures(const fs::path& dir, const std::string& field) {
 // Frames per second of the movie: a typical run writes 30-300 frames, i.e. 2-20 s of movie.
 constexpr int movie_fps = 15;
 
+// The colour axis (log10 of the field for a log-scale one): the given range, else the frame's
+// robust range, widened when the field is uniform (a fluid at rest) so that it still maps.
+struct ColourAxis {
+  double lo, hi;
+};
+
+ColourAxis colour_axis(const VtuFrame& frame, const RenderField& field,
+                       const RenderOptions& options) {
+  std::optional<ColourRange> range = options.range;
+  if (!range) range = robust_range(frame, field);
+  if (!range) range = ColourRange{field.log_scale ? 1.0 : 0.0, 1.0};
+  double c_lo = axis_value(field, range->min), c_hi = axis_value(field, range->max);
+  if (!std::isfinite(c_lo) || !std::isfinite(c_hi))
+    throw std::runtime_error(fmt::format("colour range [{}, {}] is not usable for {}", range->min,
+                                         range->max, field.name));
+  if (!(c_hi > c_lo)) c_hi = c_lo + (c_lo != 0.0 ? 0.1 * std::abs(c_lo) : 1.0);
+  return {c_lo, c_hi};
+}
+
+// Where the view lands in the picture: its size in pixels and the map from metres to pixels.
+struct Layout {
+  std::array<double, 4> view;  // m: {x_min, y_min, x_max, y_max}
+  double spacing;              // m, the disc diameter
+  double w_m, h_m;             // the view with its padding, m
+  int width, height;           // px
+  double scale;                // px per m
+  double ox, oy;               // px of the view's corner (x_min, y_max) inside the padding
+  double px(double x) const { return ox + (x - view[0]) * scale; }
+  double py(double y) const { return oy + (view[3] - y) * scale; }
+};
+
+Layout picture_layout(const VtuFrame& frame, const RenderOptions& options) {
+  Layout l;
+  l.spacing = options.spacing_m > 0.0 ? options.spacing_m : estimate_spacing(frame);
+  l.view = options.view.value_or(bounding_box(frame, options.show_dummy));
+  const auto& view = l.view;
+  if (!(view[2] >= view[0] && view[3] >= view[1])) throw std::runtime_error("no particles to draw");
+  if (!(l.spacing > 0.0)) l.spacing = std::max({view[2] - view[0], view[3] - view[1], 1.0}) / 100.0;
+
+  // One spacing around the outermost centres: the disc radius and as much air again.
+  const double pad = l.spacing;
+  l.w_m = view[2] - view[0] + 2.0 * pad;
+  l.h_m = view[3] - view[1] + 2.0 * pad;
+  l.width = even_up(std::max<double>(options.width_px, 2.0 * colour_bar_w_px));
+  l.scale = (l.width - 2.0 * margin_px) / l.w_m;
+  if (l.h_m * l.scale > max_domain_aspect * l.width) l.scale = max_domain_aspect * l.width / l.h_m;
+  l.height = even_up(top_px + l.h_m * l.scale + bottom_px);
+  l.ox = 0.5 * (l.width - l.w_m * l.scale) + pad * l.scale;
+  l.oy = top_px + pad * l.scale;
+  return l;
+}
+
+// Particles: boundary discs first, then the fluid in order of z, so that in a 3D projection the
+// particles nearest a viewer on the +z side end on top.
+void draw_particles(cairo_t* cr, const VtuFrame& frame, const std::vector<double>& kind,
+                    const std::vector<double>& values, const RenderField& field,
+                    const ColourAxis& axis, const Layout& l, bool show_dummy) {
+  const double r_px = std::max(0.5 * l.spacing * l.scale, 0.6);
+  const auto disc = [&](std::size_t i) {
+    cairo_new_sub_path(cr);
+    cairo_arc(cr, l.px(frame.points[i][0]), l.py(frame.points[i][1]), r_px, 0.0,
+              2.0 * std::numbers::pi);
+  };
+  const auto draw_boundary = [&](bool walls, const Rgb& colour) {
+    for (std::size_t i = 0; i < kind.size(); ++i)
+      if (!fluid_kind(kind[i]) && wall_kind(kind[i]) == walls) disc(i);
+    set_colour(cr, colour);
+    cairo_fill(cr);
+  };
+  if (show_dummy) draw_boundary(false, dummy_grey);
+  draw_boundary(true, wall_grey);
+  std::vector<std::size_t> fluid;
+  for (std::size_t i = 0; i < kind.size(); ++i)
+    if (fluid_kind(kind[i])) fluid.push_back(i);
+  std::stable_sort(fluid.begin(), fluid.end(), [&](std::size_t a, std::size_t b) {
+    return frame.points[a][2] < frame.points[b][2];
+  });
+  for (const std::size_t i : fluid) {
+    set_colour(cr, colour_at((axis_value(field, values[i]) - axis.lo) / (axis.hi - axis.lo)));
+    disc(i);
+    cairo_fill(cr);
+  }
+}
+
+// Title and time.
+void draw_title(cairo_t* cr, const VtuFrame& frame, const RenderField& field,
+                const RenderOptions& options, const Layout& l) {
+  const std::string heading =
+      options.title.empty() ? field.label : options.title + ": " + field.label;
+  draw_text(cr, margin_px, 36.0, heading, 20.0, Align::left, true);
+  std::string time = fmt::format("t = {:.4f} s", frame.time);
+  if (options.time_unit_s > 0.0)
+    time += fmt::format("    t/\u221a(H\u2080/g) = {:.3f}", frame.time / options.time_unit_s);
+  draw_text(cr, l.width - margin_px, 36.0, time, 18.0, Align::right);
+}
+
+// The bottom band's baseline of the length scale and the key, px.
+double scale_bar_y(const Layout& l) {
+  return l.height - bottom_px + 52.0;
+}
+
+// Length scale, about a fifth of the view; returns its right end, px.
+double draw_length_scale(cairo_t* cr, const Layout& l) {
+  const double bar_m = nice_length(0.2 * l.w_m);
+  const double x0 = margin_px;
+  const double x1 = x0 + bar_m * l.scale;
+  const double y_bar = scale_bar_y(l);
+  set_colour(cr, ink);
+  cairo_set_line_width(cr, 3.0);
+  cairo_move_to(cr, x0, y_bar);
+  cairo_line_to(cr, x1, y_bar);
+  cairo_move_to(cr, x0, y_bar - 7.0);
+  cairo_line_to(cr, x0, y_bar + 7.0);
+  cairo_move_to(cr, x1, y_bar - 7.0);
+  cairo_line_to(cr, x1, y_bar + 7.0);
+  cairo_stroke(cr);
+  draw_text(cr, 0.5 * (x0 + x1), y_bar - 14.0, fmt::format("{:g} m", bar_m), 16.0, Align::centre);
+  return x1;
+}
+
+// The left edge of the colour bar, px.
+double colour_bar_x(const Layout& l) {
+  return l.width - margin_px - colour_bar_w_px;
+}
+
+// Key to the boundary particles, between the scale (ending at scale_x1) and the colour bar.
+void draw_key(cairo_t* cr, const Layout& l, double scale_x1, bool show_dummy) {
+  const double y_bar = scale_bar_y(l);
+  double key_x = std::max(scale_x1 + 40.0, 0.5 * l.width - 120.0);
+  const auto key = [&](const Rgb& colour, const std::string& label) {
+    set_colour(cr, colour);
+    cairo_arc(cr, key_x + 7.0, y_bar - 5.0, 7.0, 0.0, 2.0 * std::numbers::pi);
+    cairo_fill(cr);
+    draw_text(cr, key_x + 20.0, y_bar, label, 16.0, Align::left);
+    key_x += 100.0;
+  };
+  if (key_x + 200.0 < colour_bar_x(l)) {
+    key(wall_grey, "wall");
+    if (show_dummy) key(dummy_grey, "dummy");
+  }
+}
+
+// Colour bar: the same 33 viridis samples as the particles, as gradient stops, with its label
+// and three ticks.
+void draw_colour_bar(cairo_t* cr, const RenderField& field, const ColourAxis& axis,
+                     const Layout& l) {
+  const double cb_x = colour_bar_x(l);
+  const double cb_y = l.height - bottom_px + 36.0;
+  cairo_pattern_t* gradient = cairo_pattern_create_linear(cb_x, 0.0, cb_x + colour_bar_w_px, 0.0);
+  for (std::size_t k = 0; k <= viridis_last; ++k)
+    cairo_pattern_add_color_stop_rgb(gradient,
+                                     static_cast<double>(k) / static_cast<double>(viridis_last),
+                                     viridis[k].r, viridis[k].g, viridis[k].b);
+  cairo_rectangle(cr, cb_x, cb_y, colour_bar_w_px, colour_bar_h_px);
+  cairo_set_source(cr, gradient);
+  cairo_fill_preserve(cr);
+  cairo_pattern_destroy(gradient);
+  set_colour(cr, ink);
+  cairo_set_line_width(cr, 1.0);
+  cairo_stroke(cr);
+  const std::string unit = field.unit == "-" ? "(-)" : "(" + field.unit + ")";
+  draw_text(cr, cb_x + 0.5 * colour_bar_w_px, cb_y - 10.0,
+            field.label + " " + unit + (field.log_scale ? ", log scale" : ""), 16.0, Align::centre);
+  const Align tick_align[] = {Align::left, Align::centre, Align::right};
+  for (int k = 0; k < 3; ++k) {
+    const double f = 0.5 * k;
+    const double c = axis.lo + f * (axis.hi - axis.lo);
+    const double tx = cb_x + f * colour_bar_w_px;
+    cairo_move_to(cr, tx, cb_y + colour_bar_h_px);
+    cairo_line_to(cr, tx, cb_y + colour_bar_h_px + 5.0);
+    cairo_stroke(cr);
+    draw_text(cr, tx, cb_y + colour_bar_h_px + 22.0,
+              tick_label(field.log_scale ? std::pow(10.0, c) : c), 15.0, tick_align[k]);
+  }
+}
+
 }  // namespace
 
 const std::vector<RenderField>& render_fields() {
@@ -285,142 +461,21 @@ void render_frame_png(const VtuFrame& frame, const RenderOptions& options, const
     if (values.size() != frame.points.size())
       throw std::runtime_error(fmt::format("{} has {} values for {} particles", field.name,
                                            values.size(), frame.points.size()));
+    const ColourAxis axis = colour_axis(frame, field, options);
+    const Layout layout = picture_layout(frame, options);
 
-    // Colour axis, widened when the field is uniform (a fluid at rest) so that it still maps.
-    std::optional<ColourRange> range = options.range;
-    if (!range) range = robust_range(frame, field);
-    if (!range) range = ColourRange{field.log_scale ? 1.0 : 0.0, 1.0};
-    double c_lo = axis_value(field, range->min), c_hi = axis_value(field, range->max);
-    if (!std::isfinite(c_lo) || !std::isfinite(c_hi))
-      throw std::runtime_error(fmt::format("colour range [{}, {}] is not usable for {}", range->min,
-                                           range->max, field.name));
-    if (!(c_hi > c_lo)) c_hi = c_lo + (c_lo != 0.0 ? 0.1 * std::abs(c_lo) : 1.0);
-
-    double spacing = options.spacing_m > 0.0 ? options.spacing_m : estimate_spacing(frame);
-    std::array<double, 4> view = options.view.value_or(bounding_box(frame, options.show_dummy));
-    if (!(view[2] >= view[0] && view[3] >= view[1]))
-      throw std::runtime_error("no particles to draw");
-    if (!(spacing > 0.0)) spacing = std::max({view[2] - view[0], view[3] - view[1], 1.0}) / 100.0;
-
-    // One spacing around the outermost centres: the disc radius and as much air again.
-    const double pad = spacing;
-    const double w_m = view[2] - view[0] + 2.0 * pad;
-    const double h_m = view[3] - view[1] + 2.0 * pad;
-    const int width = even_up(std::max<double>(options.width_px, 2.0 * colour_bar_w_px));
-    double scale = (width - 2.0 * margin_px) / w_m;
-    if (h_m * scale > max_domain_aspect * width) scale = max_domain_aspect * width / h_m;
-    const int height = even_up(top_px + h_m * scale + bottom_px);
-    const double ox = 0.5 * (width - w_m * scale) + pad * scale;
-    const double oy = top_px + pad * scale;
-    const auto px = [&](double x) { return ox + (x - view[0]) * scale; };
-    const auto py = [&](double y) { return oy + (view[3] - y) * scale; };
-
-    Surface surface(cairo_image_surface_create(CAIRO_FORMAT_RGB24, width, height),
+    Surface surface(cairo_image_surface_create(CAIRO_FORMAT_RGB24, layout.width, layout.height),
                     &cairo_surface_destroy);
     Context context(cairo_create(surface.get()), &cairo_destroy);
     cairo_t* cr = context.get();
     cairo_set_antialias(cr, CAIRO_ANTIALIAS_GOOD);
     cairo_set_source_rgb(cr, 1.0, 1.0, 1.0);
     cairo_paint(cr);
-
-    // Particles: boundary discs first, then the fluid in order of z, so that in a 3D projection
-    // the particles nearest a viewer on the +z side end on top.
-    const double r_px = std::max(0.5 * spacing * scale, 0.6);
-    const auto disc = [&](std::size_t i) {
-      cairo_new_sub_path(cr);
-      cairo_arc(cr, px(frame.points[i][0]), py(frame.points[i][1]), r_px, 0.0,
-                2.0 * std::numbers::pi);
-    };
-    const auto draw_boundary = [&](bool walls, const Rgb& colour) {
-      for (std::size_t i = 0; i < kind.size(); ++i)
-        if (!fluid_kind(kind[i]) && wall_kind(kind[i]) == walls) disc(i);
-      set_colour(cr, colour);
-      cairo_fill(cr);
-    };
-    if (options.show_dummy) draw_boundary(false, dummy_grey);
-    draw_boundary(true, wall_grey);
-    std::vector<std::size_t> fluid;
-    for (std::size_t i = 0; i < kind.size(); ++i)
-      if (fluid_kind(kind[i])) fluid.push_back(i);
-    std::stable_sort(fluid.begin(), fluid.end(), [&](std::size_t a, std::size_t b) {
-      return frame.points[a][2] < frame.points[b][2];
-    });
-    for (const std::size_t i : fluid) {
-      set_colour(cr, colour_at((axis_value(field, values[i]) - c_lo) / (c_hi - c_lo)));
-      disc(i);
-      cairo_fill(cr);
-    }
-
-    // Title and time.
-    const std::string heading =
-        options.title.empty() ? field.label : options.title + ": " + field.label;
-    draw_text(cr, margin_px, 36.0, heading, 20.0, Align::left, true);
-    std::string time = fmt::format("t = {:.4f} s", frame.time);
-    if (options.time_unit_s > 0.0)
-      time += fmt::format("    t/\u221a(H\u2080/g) = {:.3f}", frame.time / options.time_unit_s);
-    draw_text(cr, width - margin_px, 36.0, time, 18.0, Align::right);
-
-    // Length scale, about a fifth of the view.
-    const double band = height - bottom_px;
-    const double bar_m = nice_length(0.2 * w_m);
-    const double x0 = margin_px;
-    const double x1 = x0 + bar_m * scale;
-    const double y_bar = band + 52.0;
-    set_colour(cr, ink);
-    cairo_set_line_width(cr, 3.0);
-    cairo_move_to(cr, x0, y_bar);
-    cairo_line_to(cr, x1, y_bar);
-    cairo_move_to(cr, x0, y_bar - 7.0);
-    cairo_line_to(cr, x0, y_bar + 7.0);
-    cairo_move_to(cr, x1, y_bar - 7.0);
-    cairo_line_to(cr, x1, y_bar + 7.0);
-    cairo_stroke(cr);
-    draw_text(cr, 0.5 * (x0 + x1), y_bar - 14.0, fmt::format("{:g} m", bar_m), 16.0, Align::centre);
-
-    // Key to the boundary particles, between the scale and the colour bar.
-    const double cb_x = width - margin_px - colour_bar_w_px;
-    double key_x = std::max(x1 + 40.0, 0.5 * width - 120.0);
-    const auto key = [&](const Rgb& colour, const std::string& label) {
-      set_colour(cr, colour);
-      cairo_arc(cr, key_x + 7.0, y_bar - 5.0, 7.0, 0.0, 2.0 * std::numbers::pi);
-      cairo_fill(cr);
-      draw_text(cr, key_x + 20.0, y_bar, label, 16.0, Align::left);
-      key_x += 100.0;
-    };
-    if (key_x + 200.0 < cb_x) {
-      key(wall_grey, "wall");
-      if (options.show_dummy) key(dummy_grey, "dummy");
-    }
-
-    // Colour bar: the same 33 viridis samples as the particles, as gradient stops.
-    const double cb_y = band + 36.0;
-    cairo_pattern_t* gradient = cairo_pattern_create_linear(cb_x, 0.0, cb_x + colour_bar_w_px, 0.0);
-    for (std::size_t k = 0; k <= viridis_last; ++k)
-      cairo_pattern_add_color_stop_rgb(gradient,
-                                       static_cast<double>(k) / static_cast<double>(viridis_last),
-                                       viridis[k].r, viridis[k].g, viridis[k].b);
-    cairo_rectangle(cr, cb_x, cb_y, colour_bar_w_px, colour_bar_h_px);
-    cairo_set_source(cr, gradient);
-    cairo_fill_preserve(cr);
-    cairo_pattern_destroy(gradient);
-    set_colour(cr, ink);
-    cairo_set_line_width(cr, 1.0);
-    cairo_stroke(cr);
-    const std::string unit = field.unit == "-" ? "(-)" : "(" + field.unit + ")";
-    draw_text(cr, cb_x + 0.5 * colour_bar_w_px, cb_y - 10.0,
-              field.label + " " + unit + (field.log_scale ? ", log scale" : ""), 16.0,
-              Align::centre);
-    const Align tick_align[] = {Align::left, Align::centre, Align::right};
-    for (int k = 0; k < 3; ++k) {
-      const double f = 0.5 * k;
-      const double c = c_lo + f * (c_hi - c_lo);
-      const double tx = cb_x + f * colour_bar_w_px;
-      cairo_move_to(cr, tx, cb_y + colour_bar_h_px);
-      cairo_line_to(cr, tx, cb_y + colour_bar_h_px + 5.0);
-      cairo_stroke(cr);
-      draw_text(cr, tx, cb_y + colour_bar_h_px + 22.0,
-                tick_label(field.log_scale ? std::pow(10.0, c) : c), 15.0, tick_align[k]);
-    }
+    draw_particles(cr, frame, kind, values, field, axis, layout, options.show_dummy);
+    draw_title(cr, frame, field, options, layout);
+    const double x1 = draw_length_scale(cr, layout);
+    draw_key(cr, layout, x1, options.show_dummy);
+    draw_colour_bar(cr, field, axis, layout);
 
     cairo_surface_flush(surface.get());
     if (cairo_status(cr) != CAIRO_STATUS_SUCCESS)
