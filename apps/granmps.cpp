@@ -6,13 +6,14 @@
 
 #include "cases/builder.hpp"
 #include "cases/params.hpp"
+#include "commands/bench.hpp"
+#include "commands/run.hpp"
+#include "commands/sweep.hpp"
+#include "core/exit_codes.hpp"
 #include "io/checkpoint.hpp"
 #include "io/render.hpp"
 #include "io/scripts.hpp"
-#include "commands/bench.hpp"
-#include "commands/run.hpp"
 #include "solver/solver.hpp"
-#include "commands/sweep.hpp"
 
 using namespace granmps;
 
@@ -38,121 +39,126 @@ int check(const std::string& file, const std::vector<std::string>& sets) {
   return exit_ok;
 }
 
-}  // namespace
-
-int main(int argc, char** argv) {
-  CLI::App app{"granmps: dense granular flows with the MPS method and the mu(I) rheology"};
-  app.require_subcommand(1);
-  app.footer(
-      "Exit codes: 0 success, 1 bad command line, 2 bad case file, 3 numerical failure (last "
-      "state written), 4 output could not be written, 5 stopped by SIGINT/SIGTERM (checkpoint "
-      "written; continue "
-      "with run --restart RUN_DIR).");
-
-  std::string case_file, out_dir, json_file, run_dir, field = "speed";
+// The command line: the subcommands and the options they fill (some shared between them).
+struct Cli {
+  std::string case_file, out_dir, json_file, run_dir, field = "speed", restart_dir;
   std::vector<std::string> sets;
   int threads = 0;
-  bool quiet = false, force = false, quick = false;
-
-  auto* run = app.add_subcommand("run", "run a case into a run directory");
-  std::string restart_dir;
-  bool verbose = false;
-  run->add_option("case", case_file, "case file (TOML); not needed with --restart");
-  run->add_option("--restart", restart_dir,
-                  "continue the run in this directory from its checkpoint (bit-identical)");
-  run->add_flag("--verbose", verbose, "also a line per frame, checkpoint and retried step");
-  run->add_option("--out", out_dir, "run directory (default runs/<case name>)");
-  run->add_option("--set", sets, "override a case key: key=value (repeatable)");
-  run->add_option("--threads", threads, "OpenMP threads (default: all)")
-      ->check(CLI::PositiveNumber);
-  run->add_flag("--quiet", quiet, "no progress output");
-  run->add_flag("--force", force, "overwrite an existing run directory");
-
-  auto* chk =
-      app.add_subcommand("check", "validate a case and print it resolved, with defaults and units");
-  chk->add_option("case", case_file, "case file (TOML)")->required();
-  chk->add_option("--set", sets, "override a case key: key=value (repeatable)");
-
-  auto* bench = app.add_subcommand(
-      "bench", "measure speed: the two cases of cases/bench/ and a dam-break size sweep");
-  bench->add_option("--json", json_file, "also write the records to this JSON file");
-  bench->add_option("--threads", threads, "OpenMP threads (default: all)")
-      ->check(CLI::PositiveNumber);
-  bench->add_flag("--quick", quick, "small sizes and short times only");
   int repeat = BenchOptions{}.repeat;
-  bench
-      ->add_option("--repeat", repeat,
+  bool quiet = false, force = false, quick = false, verbose = false;
+  SweepOptions sweep_opt;
+  CLI::App* run = nullptr;
+  CLI::App* check = nullptr;
+  CLI::App* bench = nullptr;
+  CLI::App* render = nullptr;
+  CLI::App* plot = nullptr;
+  CLI::App* reference = nullptr;
+  CLI::App* sweep = nullptr;
+  CLI::App* validate = nullptr;
+};
+
+void add_run_and_check(CLI::App& app, Cli& c) {
+  c.run = app.add_subcommand("run", "run a case into a run directory");
+  c.run->add_option("case", c.case_file, "case file (TOML); not needed with --restart");
+  c.run->add_option("--restart", c.restart_dir,
+                    "continue the run in this directory from its checkpoint (bit-identical)");
+  c.run->add_flag("--verbose", c.verbose, "also a line per frame, checkpoint and retried step");
+  c.run->add_option("--out", c.out_dir, "run directory (default runs/<case name>)");
+  c.run->add_option("--set", c.sets, "override a case key: key=value (repeatable)");
+  c.run->add_option("--threads", c.threads, "OpenMP threads (default: all)")
+      ->check(CLI::PositiveNumber);
+  c.run->add_flag("--quiet", c.quiet, "no progress output");
+  c.run->add_flag("--force", c.force, "overwrite an existing run directory");
+
+  c.check =
+      app.add_subcommand("check", "validate a case and print it resolved, with defaults and units");
+  c.check->add_option("case", c.case_file, "case file (TOML)")->required();
+  c.check->add_option("--set", c.sets, "override a case key: key=value (repeatable)");
+}
+
+void add_bench_render_plot(CLI::App& app, Cli& c) {
+  c.bench = app.add_subcommand(
+      "bench", "measure speed: the two cases of cases/bench/ and a dam-break size sweep");
+  c.bench->add_option("--json", c.json_file, "also write the records to this JSON file");
+  c.bench->add_option("--threads", c.threads, "OpenMP threads (default: all)")
+      ->check(CLI::PositiveNumber);
+  c.bench->add_flag("--quick", c.quick, "small sizes and short times only");
+  c.bench
+      ->add_option("--repeat", c.repeat,
                    "runs of each short case; the record is the median, with the best (default 3)")
       ->check(CLI::PositiveNumber);
 
-  auto* render =
+  c.render =
       app.add_subcommand("render", "draw PNG frames (and an MP4 where ffmpeg exists) of a run");
-  render->add_option("run_dir", run_dir, "run directory")->required();
-  render->add_option("--field", field,
-                     "field to colour by: speed, pressure, tau_xy, shear_rate, I, mu, eta, phi");
-  render->add_flag("--quiet", quiet, "no progress output");
+  c.render->add_option("run_dir", c.run_dir, "run directory")->required();
+  c.render->add_option("--field", c.field,
+                       "field to colour by: speed, pressure, tau_xy, shear_rate, I, mu, eta, phi");
+  c.render->add_flag("--quiet", c.quiet, "no progress output");
 
-  auto* plot =
+  c.plot =
       app.add_subcommand("plot", "plot front, height, energy and profiles of a run (matplotlib)");
-  plot->add_option("run_dir", run_dir, "run directory")->required();
+  c.plot->add_option("run_dir", c.run_dir, "run directory")->required();
 
-  auto* reference = app.add_subcommand("reference", "print the case-file key reference (Markdown)");
+  c.reference = app.add_subcommand("reference", "print the case-file key reference (Markdown)");
+}
 
-  SweepOptions sweep_opt;
-  auto* sweep = app.add_subcommand(
+void add_sweep_and_validate(CLI::App& app, Cli& c) {
+  SweepOptions& s = c.sweep_opt;
+  c.sweep = app.add_subcommand(
       "sweep", "run a case for several values of one key; table (and plot) across them");
-  sweep->add_option("case", sweep_opt.case_file, "case file (TOML)")->required();
-  sweep->add_option("--vary", sweep_opt.vary, "the key and its values: key=v1,v2,...")->required();
-  sweep->add_option("--set", sweep_opt.sets, "override a key in every run: key=value (repeatable)");
-  sweep->add_option("--out", sweep_opt.out_dir, "sweep directory (default runs/<case name>_sweep)");
-  sweep->add_option("--threads", sweep_opt.threads, "total OpenMP threads (default: all)")
+  c.sweep->add_option("case", s.case_file, "case file (TOML)")->required();
+  c.sweep->add_option("--vary", s.vary, "the key and its values: key=v1,v2,...")->required();
+  c.sweep->add_option("--set", s.sets, "override a key in every run: key=value (repeatable)");
+  c.sweep->add_option("--out", s.out_dir, "sweep directory (default runs/<case name>_sweep)");
+  c.sweep->add_option("--threads", s.threads, "total OpenMP threads (default: all)")
       ->check(CLI::PositiveNumber);
-  sweep->add_option("--jobs", sweep_opt.jobs, "runs side by side, sharing the threads (default 1)")
+  c.sweep->add_option("--jobs", s.jobs, "runs side by side, sharing the threads (default 1)")
       ->check(CLI::PositiveNumber);
-  sweep->add_flag("--force", sweep_opt.force, "overwrite an existing sweep directory");
+  c.sweep->add_flag("--force", s.force, "overwrite an existing sweep directory");
 
-  auto* validate = app.add_subcommand(
+  c.validate = app.add_subcommand(
       "validate", "run the validation cases and print a table of result against reference");
-  validate->add_flag("--quick", quick, "coarse resolution (minutes instead of tens of minutes)");
+  c.validate->add_flag("--quick", c.quick,
+                       "coarse resolution (minutes instead of tens of minutes)");
+}
 
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
-    return app.exit(e) == 0 ? exit_ok : exit_usage;
-  }
-
-  try {
-    if (*chk) return check(case_file, sets);
-    if (*run) {
-      RunOptions opt;
-      opt.out_dir = out_dir;
-      opt.threads = threads;
-      opt.quiet = quiet;
-      opt.verbose = verbose;
-      opt.force = force;
-      if (!restart_dir.empty()) {
-        if (!case_file.empty() || !out_dir.empty() || force) {
-          fmt::print(stderr,
-                     "granmps: error: --restart RUN_DIR continues the case recorded there; give "
-                     "no CASE, --out or --force with it (change keys with --set)\n");
-          return exit_usage;
-        }
-        restart_run(restart_dir, sets, opt);
-        return exit_ok;
-      }
-      if (case_file.empty()) {
-        fmt::print(stderr, "granmps: error: run needs a CASE file (or --restart RUN_DIR)\n");
-        return exit_usage;
-      }
-      run_case(parse_case(case_file, sets), opt);
-      return exit_ok;
+// `granmps run`: a case, or the continuation of a run directory.
+int run_command(const Cli& c) {
+  RunOptions opt;
+  opt.out_dir = c.out_dir;
+  opt.threads = c.threads;
+  opt.quiet = c.quiet;
+  opt.verbose = c.verbose;
+  opt.force = c.force;
+  if (!c.restart_dir.empty()) {
+    if (!c.case_file.empty() || !c.out_dir.empty() || c.force) {
+      fmt::print(stderr,
+                 "granmps: error: --restart RUN_DIR continues the case recorded there; give "
+                 "no CASE, --out or --force with it (change keys with --set)\n");
+      return exit_usage;
     }
-    if (*bench) return run_bench(BenchOptions{threads, quick, json_file, repeat});
-    if (*render) return render_run(run_dir, field, quiet);
-    if (*plot) return plot_run(run_dir);
-    if (*sweep) return run_sweep(sweep_opt);
-    if (*validate) return run_validation(quick);
-    if (*reference) {
+    restart_run(c.restart_dir, c.sets, opt);
+    return exit_ok;
+  }
+  if (c.case_file.empty()) {
+    fmt::print(stderr, "granmps: error: run needs a CASE file (or --restart RUN_DIR)\n");
+    return exit_usage;
+  }
+  run_case(parse_case(c.case_file, c.sets), opt);
+  return exit_ok;
+}
+
+// The chosen subcommand; its errors map to the exit codes.
+int dispatch(const Cli& c) {
+  try {
+    if (*c.check) return check(c.case_file, c.sets);
+    if (*c.run) return run_command(c);
+    if (*c.bench) return run_bench(BenchOptions{c.threads, c.quick, c.json_file, c.repeat});
+    if (*c.render) return render_run(c.run_dir, c.field, c.quiet);
+    if (*c.plot) return plot_run(c.run_dir);
+    if (*c.sweep) return run_sweep(c.sweep_opt);
+    if (*c.validate) return run_validation(c.quick);
+    if (*c.reference) {
       fmt::print("{}", case_reference_markdown());
       return exit_ok;
     }
@@ -173,4 +179,26 @@ int main(int argc, char** argv) {
     return exit_io;
   }
   return exit_usage;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"granmps: dense granular flows with the MPS method and the mu(I) rheology"};
+  app.require_subcommand(1);
+  app.footer(
+      "Exit codes: 0 success, 1 bad command line, 2 bad case file, 3 numerical failure (last "
+      "state written), 4 output could not be written, 5 stopped by SIGINT/SIGTERM (checkpoint "
+      "written; continue "
+      "with run --restart RUN_DIR).");
+  Cli cli;
+  add_run_and_check(app, cli);
+  add_bench_render_plot(app, cli);
+  add_sweep_and_validate(app, cli);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e) == 0 ? exit_ok : exit_usage;
+  }
+  return dispatch(cli);
 }
