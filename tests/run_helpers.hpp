@@ -30,7 +30,7 @@ namespace granmps::testing {
 namespace fs = std::filesystem;
 
 inline const fs::path kSourceDir = GRANMPS_SOURCE_DIR;
-// Copies of ../shared/reference (the project's reference data, METHOD.md section 6), kept in the
+// Copies of ../shared/reference (the project's reference data: Martin & Moyce 1952), kept in the
 // repository so that a clone tests on its own; a test checks that they equal the originals
 // where those are present.
 inline const fs::path kReferenceDir = kSourceDir / "tests" / "data";

@@ -64,7 +64,7 @@ TEST(Commands, ExistingRunDirectoryNeedsForce) {
 // The sweep of the acceptance, at 10 particles across L0 (spacing 5 mm, L0 = 5 cm) and
 // to t = 1.9 s (10 sqrt(H0/g) for a = 7): six runs, a table and a plot. Measured runouts
 // 0.33, 1.20, 2.45, 3.74, 6.53, 8.61 for a = 0.5 ... 7. For a >= 1 they lie in the band of channel
-// experiments, 0.8 to 1.6 times Lube et al.'s law (METHOD.md section 6); a = 0.5 is left out of
+// experiments, 0.8 to 1.6 times Lube et al.'s law (Lube et al. 2005; docs/method.md, Known limits); a = 0.5 is left out of
 // the band check: its column is 5 particles tall at this spacing, too few to resolve the thin
 // slide at the foot.
 TEST(Commands, SweepOverAspectRatioGivesTableAndPlot) {
@@ -93,7 +93,7 @@ TEST(Commands, SweepOverAspectRatioGivesTableAndPlot) {
 }
 
 // The bench reports the run of median time among repeats: one run slowed by the other tenants of
-// a shared machine (up to 40% on these, 2026-12-17) moves the figure by one place at most.
+// a shared machine (docs/performance.md) moves the figure by one place at most.
 TEST(Commands, BenchReportsTheMedianRun) {
   EXPECT_EQ(median_run({7.0}), 0u);
   EXPECT_EQ(median_run({3.0, 1.0, 2.0}), 2u);

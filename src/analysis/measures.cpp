@@ -84,7 +84,7 @@ FlowMeasures measure_flow(const ParticleSet<D>& ps, const CaseInfo& info, double
   // The height: the top of the column, counting only the material that stands on the floor: up
   // to the first gap of more than 2 l0 in the band (two particles a row, so that the column's
   // own disorder leaves no such gap), so that a droplet left on the wall above it does not count
-  // (as single saltating particles do not count for the front, METHOD.md section 5).
+  // (as single saltating particles do not count for the front; see measures.hpp).
   std::sort(band_y.begin(), band_y.end());
   double standing = 0.0;  // from the floor, y = 0
   for (const double y : band_y) {

@@ -1,5 +1,5 @@
-// Quantities that users read (METHOD.md section 5): front position, height at the wall or on the
-// axis, kinetic energy, peak speed.
+// Quantities that users read in the time series and summary.json: front position, height at the
+// wall or on the axis, kinetic energy, peak speed.
 #pragma once
 #include <vector>
 

@@ -1,5 +1,5 @@
-// Profiles that the seed paper compares with measurements (METHOD.md section 5): velocity and
-// shear stress on vertical sections and along horizontal lines, and the free surface h(x).
+// Profiles that the seed paper compares with measurements: velocity and shear stress on vertical
+// sections and along horizontal lines, and the free surface h(x).
 #pragma once
 #include <filesystem>
 

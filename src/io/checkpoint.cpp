@@ -259,8 +259,7 @@ void store_particles(const ParticleSet<D>& ps, Checkpoint& c, Fields which) {
   BlockViews b;
   add_particle_views(ps, b, which);
   // The copy runs under OpenMP, each thread a static share of every field, as most particle
-  // loops share the particles: one thread copying all of it took 3 times as long on 2 threads
-  // as on 1 (the other core's writes), in shares 16% less (1.1e5 particles, 2026-12-18).
+  // loops share the particles, so that each core copies what it wrote last (docs/performance.md).
   struct Copy {
     const void* from;
     void* to;
