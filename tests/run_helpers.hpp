@@ -21,8 +21,8 @@
 #include <vector>
 
 #include "cases/params.hpp"
-#include "io/vtu_reader.hpp"
 #include "commands/run.hpp"
+#include "io/vtu_reader.hpp"
 #include "solver/solver.hpp"
 
 namespace granmps::testing {

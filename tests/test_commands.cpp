@@ -7,8 +7,8 @@
 
 #include <fmt/format.h>
 
-#include "run_helpers.hpp"
 #include "commands/bench.hpp"
+#include "run_helpers.hpp"
 
 namespace granmps {
 namespace {
@@ -64,9 +64,9 @@ TEST(Commands, ExistingRunDirectoryNeedsForce) {
 // The sweep of the acceptance, at 10 particles across L0 (spacing 5 mm, L0 = 5 cm) and
 // to t = 1.9 s (10 sqrt(H0/g) for a = 7): six runs, a table and a plot. Measured runouts
 // 0.33, 1.20, 2.45, 3.74, 6.53, 8.61 for a = 0.5 ... 7. For a >= 1 they lie in the band of channel
-// experiments, 0.8 to 1.6 times Lube et al.'s law (Lube et al. 2005; docs/method.md, Known limits); a = 0.5 is left out of
-// the band check: its column is 5 particles tall at this spacing, too few to resolve the thin
-// slide at the foot.
+// experiments, 0.8 to 1.6 times Lube et al.'s (2005) law (docs/method.md, Known limits); a = 0.5
+// is left out of the band check: its column is 5 particles tall at this spacing, too few to
+// resolve the thin slide at the foot.
 TEST(Commands, SweepOverAspectRatioGivesTableAndPlot) {
   const fs::path dir = fs::temp_directory_path() / fmt::format("granmps_cmd_sweep_{}", ::getpid());
   const auto [rc, out] = shell(fmt::format(

@@ -24,9 +24,9 @@
 #include <fmt/format.h>
 
 #include "cases/params.hpp"
+#include "commands/run.hpp"
 #include "io/vtu_reader.hpp"
 #include "run_helpers.hpp"
-#include "commands/run.hpp"
 #include "solver/solver.hpp"
 
 namespace granmps {
