@@ -1,0 +1,510 @@
+#include "commands/run.hpp"
+
+#include <fmt/format.h>
+#include <omp.h>
+
+#include <atomic>
+#include <cmath>
+#include <csignal>
+#include <optional>
+
+#include "analysis/measures.hpp"
+#include "analysis/profiles.hpp"
+#include "cases/builder.hpp"
+#include "commands/progress.hpp"
+#include "commands/run_state.hpp"
+#include "io/atomic_file.hpp"
+#include "io/checkpoint.hpp"
+#include "io/csv.hpp"
+#include "io/pvd.hpp"
+#include "io/vtu.hpp"
+#include "solver/solver.hpp"
+
+namespace granmps {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+std::string case_name(const CaseParams& p) {
+  if (p.given("case.name")) return p.string("case.name");
+  return fs::path(p.file).stem().string();
+}
+
+// SIGINT and SIGTERM only raise a flag: the run finishes its step, writes a checkpoint and its
+// outputs, and exits with exit_interrupted. A second signal falls back to the default action.
+std::atomic<int> stop_signal{0};
+
+extern "C" void request_stop(int sig) {
+  stop_signal.store(sig);
+}
+
+class StopSignalGuard {
+ public:
+  StopSignalGuard() {
+    stop_signal.store(0);
+    struct sigaction sa {};
+    sa.sa_handler = request_stop;
+    sigemptyset(&sa.sa_mask);
+    sa.sa_flags = SA_RESETHAND;
+    sigaction(SIGINT, &sa, &old_int_);
+    sigaction(SIGTERM, &sa, &old_term_);
+  }
+  ~StopSignalGuard() {
+    sigaction(SIGINT, &old_int_, nullptr);
+    sigaction(SIGTERM, &old_term_, nullptr);
+  }
+  StopSignalGuard(const StopSignalGuard&) = delete;
+  StopSignalGuard& operator=(const StopSignalGuard&) = delete;
+
+ private:
+  struct sigaction old_int_ {};
+  struct sigaction old_term_ {};
+};
+
+std::vector<std::string> split_lines(const std::string& s) {
+  std::vector<std::string> out;
+  std::size_t begin = 0;
+  while (begin < s.size()) {
+    const std::size_t end = s.find('\n', begin);
+    out.push_back(s.substr(begin, end - begin));
+    if (end == std::string::npos) break;
+    begin = end + 1;
+  }
+  return out;
+}
+
+std::string join_lines(const std::vector<std::string>& v) {
+  std::string s;
+  for (const auto& x : v) s += x + '\n';
+  return s;
+}
+
+const std::vector<std::string>& series_columns() {
+  static const std::vector<std::string> columns = {"t_s",
+                                                   "t_star",
+                                                   "dt_s",
+                                                   "ppe_iterations",
+                                                   "ppe_residual",
+                                                   "viscosity_iterations",
+                                                   "max_speed_m_s",
+                                                   "kinetic_energy",
+                                                   "front_m",
+                                                   "height_m",
+                                                   "surface_particles"};
+  return columns;
+}
+
+// One run of a case, from its set-up (a fresh start, a settled column, or a checkpoint) through
+// the time loop (steps with their retries, then the outputs due) to the summary. The members are
+// the run's state; their order is the order of the set-up.
+template <int D>
+class CaseRun {
+ public:
+  CaseRun(const CaseParams& params, const RunOptions& opt, const fs::path& restart_dir,
+          const Checkpoint* resume)
+      : params_(params),
+        opt_(opt),
+        bc_(build_case<D>(params, ps_)),
+        info_(bc_.info),
+        density_(bc_.settings.density),
+        solver_(ps_, bc_.settings, std::move(bc_.rheology)),
+        progress_(opt.quiet, info_.progress_interval),
+        dir_(resume                ? restart_dir
+             : opt.out_dir.empty() ? default_run_dir(params)
+                                   : opt.out_dir),
+        threads_(omp_get_max_threads()),
+        pvd_(dir_ / "frames.pvd"),
+        t_ref_(info_.H0 > 0.0 ? std::sqrt(info_.H0 / info_.gravity) : 1.0) {
+    if (!resume) create_run_directory();
+    progress_.say(fmt::format("granmps: {} ({}D, {} particles, l0 = {} m, {} thread{}) -> {}",
+                              info_.name, D, ps_.size(), info_.spacing, threads_,
+                              threads_ == 1 ? "" : "s", dir_.string()));
+    st_.next_output = info_.output_interval;
+    if (resume)
+      continue_from(*resume);
+    else if (info_.settle)
+      settle();
+    for (auto k : ps_.kind()) fluid_ += is_fluid(k) ? 1 : 0;
+    open_outputs(resume);
+    fm_ = measure_flow(ps_, info_, density_);
+    if (!resume) {
+      solver_.refresh_diagnostics();
+      write_frame();
+      record(solver_.dt());
+      st_.stop.add(0.0, fm_.kinetic_energy);
+    }
+    // The steps' clock (loop_wall_seconds, particle-steps per second) starts here. The set-up
+    // and the state at t = 0 (its first neighbour search, which sorts the particles and touches
+    // the lists' memory for the first time, its rheology, surface and first frame) count in
+    // startup_seconds: they are not the cost of a step.
+    loop0_ = Clock::now();
+    last_checkpoint_ = loop0_;
+    startup_seconds_ = seconds_since(wall0_);
+  }
+  CaseRun(const CaseRun&) = delete;
+  CaseRun& operator=(const CaseRun&) = delete;
+
+  // Steps to the end time, a signal, or a step that fails after its retries; then the final
+  // checkpoint and summary.json. Returns the summary; throws StepFailure or RunInterrupted.
+  nlohmann::json run() {
+    while (solver_.time() < info_.end_time - 1e-12) {
+      bool lands = false;
+      double dt = landing_dt(lands);
+      if (!step_with_retries(dt, lands)) break;
+      count_step();
+      write_outputs(dt);
+      if (stop_signal.load() != 0) break;
+      const double el = seconds_since(loop0_);
+      const double frac = solver_.time() / info_.end_time;
+      progress_.update(solver_.time(), info_.end_time, dt, steps_here_ / std::max(el, 1e-9),
+                       solver_.last_stats().ppe_iterations,
+                       frac > 0.0 ? el * (1.0 - frac) / frac : 0.0);
+    }
+    return finish();
+  }
+
+ private:
+  void verbose(const std::string& line) {
+    if (opt_.verbose) progress_.say(line);
+  }
+
+  void create_run_directory() {
+    if (fs::exists(dir_) && !fs::is_empty(dir_)) {
+      if (!opt_.force)
+        throw std::runtime_error(fmt::format(
+            "{}: the run directory exists; pass --force to overwrite it", dir_.string()));
+      fs::remove_all(dir_);
+    }
+    fs::create_directories(dir_ / "frames");
+    write_text_atomically(dir_ / "case.toml", params_.to_toml());
+  }
+
+  void continue_from(const Checkpoint& resume) {
+    load_particles(resume, ps_);
+    solver_.set_time(resume.real("solver/time"));
+    solver_.set_dt(resume.real("solver/dt"));
+    st_.load(resume);
+    progress_.say(fmt::format("continuing from the checkpoint at t = {} s (step {:.0f})",
+                              solver_.time(), st_.steps));
+  }
+
+  // A settled start: run behind the closed gate, then release at t = 0.
+  void settle() {
+    progress_.say(fmt::format("settling behind the gate for {} s", info_.settle_time));
+    auto& u = ps_.velocity();
+    while (solver_.time() < info_.settle_time - 1e-12) {
+      solver_.set_dt(std::min(solver_.dt(), info_.settle_time - solver_.time()));
+      // Wall motions (a lifted gate) start at release, not while settling.
+      solver_.step();
+    }
+    if (bc_.settings.wall_motions.empty()) remove_group(ps_, 1);
+    for (std::size_t i = 0; i < ps_.size(); ++i) u[i] = Vec<D>::zero();
+    solver_.set_time(0.0);
+    solver_.set_dt(solver_.stable_dt());
+  }
+
+  // The frame series, the surface profiles of a column and the time series, continued from the
+  // checkpoint's rows and frames when it is a restart.
+  void open_outputs(const Checkpoint* resume) {
+    if (resume)
+      pvd_.restore(resume->real_block("run/pvd_times"), split_lines(resume->text("run/pvd_files")));
+    if (column()) fs::create_directories(dir_ / "surface");
+    if (resume)
+      series_.emplace(CsvWriter::resume(dir_ / "timeseries.csv", series_columns(),
+                                        static_cast<std::size_t>(st_.series_rows)));
+    else
+      series_.emplace(dir_ / "timeseries.csv", series_columns());
+  }
+
+  bool column() const { return info_.type == "column"; }
+
+  // Land exactly on output times and on the end time by splitting what remains into equal steps
+  // no longer than the stable one: the step then changes smoothly. A single short landing step
+  // would inflate the pressure of that step, whose number-density term scales with 1/dt^2, and
+  // the frame would show it. lands: this step reaches the target.
+  double landing_dt(bool& lands) const {
+    double target = std::min(st_.next_output, info_.end_time);
+    if (static_cast<std::size_t>(st_.next_profile) < info_.profile_times.size())
+      target = std::min(target, info_.profile_times[static_cast<std::size_t>(st_.next_profile)]);
+    const double remaining = target - solver_.time();
+    const double landing_steps = std::max(1.0, std::ceil(remaining / solver_.dt() - 1e-9));
+    lands = landing_steps == 1.0;
+    return remaining / landing_steps;
+  }
+
+  // A step that fails (a solve that does not converge, a non-finite value, a particle leaving
+  // the domain, a Courant number above its limit) is taken again from the last good state with
+  // half the dt, at most max_retries times. dt becomes the step taken; false when the last retry
+  // failed too (failure_ says why; the state is the last good one).
+  bool step_with_retries(double& dt, bool lands) {
+    const auto backup0 = Clock::now();
+    store_particles(ps_, before_step_, Fields::state);
+    st_.phase_seconds[phase_count + 1] += seconds_since(backup0);
+    const double t_before = solver_.time();
+    for (int attempt = 0;; ++attempt) {
+      solver_.set_dt(dt);
+      // The step that lands on an output or profile time (not a retry's shorter one).
+      solver_.set_diagnostics_due(attempt == 0 && lands);
+      try {
+        solver_.step();
+        for (int ph = 0; ph < phase_count; ++ph)
+          st_.phase_seconds[static_cast<std::size_t>(ph)] += solver_.last_stats().phase_seconds[ph];
+        return true;
+      } catch (const StepFailure& e) {
+        load_particles(before_step_, ps_, Fields::state);
+        solver_.set_time(t_before);
+        if (attempt == info_.max_retries) {
+          failure_ = fmt::format(
+              "the step from t = {:.6g} s failed with dt = {:.3g} s after {} "
+              "retr{}: {}",
+              t_before, dt, info_.max_retries, info_.max_retries == 1 ? "y" : "ies", e.what());
+          return false;
+        }
+        progress_.warn(fmt::format("step from t = {:.6g} s failed: {}; retrying with dt = {:.3g} s",
+                                   t_before, e.what(), 0.5 * dt));
+        dt *= 0.5;
+        ++st_.retried_steps;
+      }
+    }
+  }
+
+  // The counters and the flow measures after a step.
+  void count_step() {
+    const StepStats& s = solver_.last_stats();
+    ++st_.steps;
+    ++steps_here_;
+    st_.ppe_iterations += s.ppe_iterations;
+    st_.viscosity_iterations += s.viscosity_iterations;
+    if (s.escaped > 0) {
+      st_.escaped += s.escaped;
+      progress_.warn(
+          fmt::format("t = {:.6g} s: {} particle{} left the domain and {} removed "
+                      "({:.0f} so far)",
+                      solver_.time(), s.escaped, s.escaped == 1 ? "" : "s",
+                      s.escaped == 1 ? "was" : "were", st_.escaped));
+    }
+    fm_ = measure_flow(ps_, info_, density_);
+    st_.stop.add(solver_.time(), fm_.kinetic_energy);
+  }
+
+  // What is due after a step of dt: a row of the time series, profiles, a frame, a checkpoint.
+  void write_outputs(double dt) {
+    const auto output0 = Clock::now();
+    if (static_cast<long>(st_.steps) % info_.timeseries_every == 0) record(dt);
+    if (static_cast<std::size_t>(st_.next_profile) < info_.profile_times.size() &&
+        solver_.time() >= info_.profile_times[static_cast<std::size_t>(st_.next_profile)] - 1e-12) {
+      write_profiles(ps_, info_, solver_.time(), dir_);
+      ++st_.next_profile;
+    }
+    if (solver_.time() >= st_.next_output - 1e-12) {
+      write_frame();
+      st_.next_output += info_.output_interval;
+    }
+    if ((info_.checkpoint_every > 0 &&
+         static_cast<long>(st_.steps) % info_.checkpoint_every == 0) ||
+        (info_.checkpoint_wall_interval > 0.0 &&
+         seconds_since(last_checkpoint_) >= info_.checkpoint_wall_interval))
+      save_checkpoint();
+    st_.phase_seconds[phase_count] += seconds_since(output0);
+  }
+
+  void write_frame() {
+    if (column())
+      write_surface(ps_, info_, solver_.time(),
+                    dir_ / fmt::format("surface/h_{:05d}.csv", st_.frame));
+    if (info_.write_vtu) {
+      const std::string name = fmt::format("frames/frame_{:05d}.vtu", st_.frame);
+      write_vtu(dir_ / name, ps_, solver_.time());
+      pvd_.add(solver_.time(), name);
+    }
+    verbose(fmt::format("frame {} at t = {} s", st_.frame, solver_.time()));
+    ++st_.frame;
+  }
+
+  // A row of the time series after a step of dt_used.
+  void record(double dt_used) {
+    const StepStats& s = solver_.last_stats();
+    series_->row({solver_.time(), solver_.time() / t_ref_, dt_used, double(s.ppe_iterations),
+                  s.ppe_residual, double(s.viscosity_iterations), fm_.max_speed, fm_.kinetic_energy,
+                  fm_.front, fm_.height, double(s.surface_particles)});
+    ++st_.series_rows;
+  }
+
+  void save_checkpoint() {
+    Checkpoint c;  // the run's state; the particle fields are streamed from ps_
+    c.reals["solver/time"] = {solver_.time()};
+    c.reals["solver/dt"] = {solver_.dt()};
+    LoopState now = st_;
+    now.wall_seconds += seconds_since(wall0_);
+    now.loop_seconds += seconds_since(loop0_);
+    now.store(c);
+    c.reals["run/pvd_times"] = pvd_.times();
+    c.texts["run/pvd_files"] = join_lines(pvd_.files());
+    c.texts["case/file"] = params_.file;
+    c.texts["case/resolved"] = params_.to_toml();
+    write_checkpoint(checkpoint_file(dir_), c, ps_);
+    last_checkpoint_ = Clock::now();
+    verbose(fmt::format("checkpoint at t = {} s", solver_.time()));
+  }
+
+  // The final checkpoint (the end, the signal, or the last good state before a failure), the
+  // failed state's frame, summary.json and the closing line.
+  nlohmann::json finish() {
+    progress_.finish();
+    const int signal = stop_signal.load();
+    // The loop ends before the final checkpoint, as it starts after the state at t = 0: the
+    // checkpoint's time (final_checkpoint_seconds) is in wall_seconds.
+    const double loop_seconds = st_.loop_seconds + seconds_since(loop0_);
+    const auto final_checkpoint0 = Clock::now();
+    save_checkpoint();
+    const double final_checkpoint_seconds = seconds_since(final_checkpoint0);
+    if (!failure_.empty()) {
+      // The backup restored the state only: the number density, rheology and diagnostics are
+      // computed again at it, so that the frame shows them for the same particles.
+      solver_.refresh_diagnostics();
+      write_vtu(dir_ / "failed_state.vtu", ps_, solver_.time());
+    }
+    const double wall = st_.wall_seconds + seconds_since(wall0_);
+    const nlohmann::json j = summary(signal, wall, loop_seconds, final_checkpoint_seconds);
+    write_text_atomically(dir_ / "summary.json", j.dump(2) + "\n");
+    progress_.say(fmt::format("{} after {:.0f} steps, t = {:.4f} s, {:.1f} s wall; summary in {}",
+                              !failure_.empty() ? "FAILED"
+                              : signal != 0     ? "INTERRUPTED"
+                                                : "done",
+                              st_.steps, solver_.time(), wall, (dir_ / "summary.json").string()));
+    if (!failure_.empty())
+      throw StepFailure(failure_ + " (last good state in " + (dir_ / "failed_state.vtu").string() +
+                        "; continue with granmps run --restart " + dir_.string() +
+                        " --set <smaller numerics.courant>)");
+    if (signal != 0)
+      throw RunInterrupted(
+          fmt::format("stopped by signal {} at t = {} s; continue with granmps run "
+                      "--restart {}",
+                      signal, solver_.time(), dir_.string()));
+    return j;
+  }
+
+  // summary.json's content.
+  nlohmann::json summary(int signal, double wall, double loop_seconds,
+                         double final_checkpoint_seconds) const {
+    nlohmann::json j;
+    j["case"] = info_.name;
+    j["case_file"] = params_.file;
+    j["type"] = info_.type;
+    j["dimension"] = D;
+    j["status"] = !failure_.empty() ? "failed" : signal != 0 ? "interrupted" : "completed";
+    if (!failure_.empty()) j["failure"] = failure_;
+    j["particles"] = ps_.size();
+    j["fluid_particles"] = fluid_;
+    j["spacing_m"] = info_.spacing;
+    j["steps"] = st_.steps;
+    j["retried_steps"] = st_.retried_steps;
+    j["escaped_particles"] = st_.escaped;
+    j["threads"] = threads_;
+    j["simulated_seconds"] = solver_.time();
+    j["wall_seconds"] = wall;
+    j["loop_wall_seconds"] = loop_seconds;
+    j["startup_seconds"] = startup_seconds_;
+    j["final_checkpoint_seconds"] = final_checkpoint_seconds;
+    j["particle_steps_per_second"] =
+        loop_seconds > 0 ? double(ps_.size()) * st_.steps / loop_seconds : 0.0;
+    j["wall_seconds_per_simulated_second"] =
+        solver_.time() > 0 ? loop_seconds / solver_.time() : 0.0;
+    j["ppe_iterations_per_step"] = st_.steps > 0 ? st_.ppe_iterations / st_.steps : 0.0;
+    j["viscosity_iterations_per_step"] = st_.steps > 0 ? st_.viscosity_iterations / st_.steps : 0.0;
+    nlohmann::json phases;
+    for (int ph = 0; ph < phase_count; ++ph)
+      phases[phase_names[ph]] = st_.phase_seconds[static_cast<std::size_t>(ph)];
+    phases["output"] = st_.phase_seconds[phase_count];
+    phases["step_backup"] = st_.phase_seconds[phase_count + 1];
+    j["phase_wall_seconds"] = phases;
+    j["front_m"] = fm_.front;
+    j["height_m"] = fm_.height;
+    j["kinetic_energy"] = fm_.kinetic_energy;
+    j["kinetic_energy_unit"] = D == 2 ? "J/m" : "J";
+    j["max_speed_m_s"] = fm_.max_speed;
+    j["frames"] = st_.frame;
+    if (info_.type == "tank") {
+      j["column_width_m"] = info_.L0;
+      j["column_height_m"] = info_.H0;
+    }
+    if (column()) {
+      j["aspect_ratio"] = info_.aspect_ratio;
+      j["L0_m"] = info_.L0;
+      j["H0_m"] = info_.H0;
+      j["symmetric"] = info_.symmetric;
+      j["runout"] = (fm_.front - info_.L0) / info_.L0;
+      j["final_height_m"] = fm_.height;
+      j["final_height_over_L0"] = fm_.height / info_.L0;
+      const double ts = st_.stop.stop;
+      j["stop_time_s"] = std::isnan(ts) ? nlohmann::json(nullptr) : nlohmann::json(ts);
+      j["stop_time_star"] = std::isnan(ts) ? nlohmann::json(nullptr) : nlohmann::json(ts / t_ref_);
+      j["time_unit_s"] = t_ref_;
+    }
+    return j;
+  }
+
+  const CaseParams& params_;
+  const RunOptions& opt_;
+  const Clock::time_point wall0_ = Clock::now();
+  const StopSignalGuard signals_;
+  ParticleSet<D> ps_;
+  BuiltCase<D> bc_;
+  const CaseInfo info_;
+  const double density_;
+  Solver<D> solver_;
+  Progress progress_;
+  const fs::path dir_;
+  const int threads_;
+  PvdSeries pvd_;
+  const double t_ref_;  // the time unit sqrt(H0/g) of t_star, s
+  LoopState st_;
+  std::size_t fluid_ = 0;
+  std::optional<CsvWriter> series_;
+  FlowMeasures fm_;
+  Clock::time_point loop0_, last_checkpoint_;
+  double startup_seconds_ = 0.0;
+  long steps_here_ = 0;     // steps of this invocation (the progress line's speed)
+  std::string failure_;     // why the run failed; empty while it did not
+  Checkpoint before_step_;  // the last good state, for a retry with a smaller dt
+};
+
+template <int D>
+nlohmann::json run(const CaseParams& params, const RunOptions& opt, const fs::path& restart_dir,
+                   const Checkpoint* resume) {
+  CaseRun<D> r(params, opt, restart_dir, resume);
+  return r.run();
+}
+
+}  // namespace
+
+fs::path default_run_dir(const CaseParams& params) {
+  return fs::path("runs") / case_name(params);
+}
+
+fs::path checkpoint_file(const fs::path& run_dir) {
+  return run_dir / "checkpoint.bin";
+}
+
+nlohmann::json run_case(const CaseParams& params, const RunOptions& options) {
+  if (options.threads > 0) omp_set_num_threads(options.threads);
+  return params.integer("case.dimension") == 3 ? run<3>(params, options, {}, nullptr)
+                                               : run<2>(params, options, {}, nullptr);
+}
+
+nlohmann::json restart_run(const fs::path& run_dir, const std::vector<std::string>& overrides,
+                           const RunOptions& options) {
+  if (options.threads > 0) omp_set_num_threads(options.threads);
+  const Checkpoint c = read_checkpoint(checkpoint_file(run_dir));
+  CaseParams params = parse_case((run_dir / "case.toml").string(), overrides);
+  // The resolved case of the run directory, read back, is the case the checkpoint was written
+  // for; the original file name keeps the derived case name and the summary the same.
+  params.file = c.text("case/file");
+  // The recorded case.toml stays as it is unless overrides (a later end time) change the case.
+  if (!overrides.empty()) write_text_atomically(run_dir / "case.toml", params.to_toml());
+  return params.integer("case.dimension") == 3 ? run<3>(params, options, run_dir, &c)
+                                               : run<2>(params, options, run_dir, &c);
+}
+
+}  // namespace granmps
