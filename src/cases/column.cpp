@@ -1,6 +1,6 @@
-// The granular column collapse (docs/method.md section 4): a column of L0 x H0 against the back
-// wall of a tank, or a symmetric one of half-width L0 on the axis, released at t = 0 by removing
-// or lifting its gate, from a hydrostatic or a settled state.
+// The granular column collapse (docs/method.md, Validation cases): a column of L0 x H0 against the
+// back wall of a tank, or a symmetric one of half-width L0 on the axis, released at t = 0 by
+// removing or lifting its gate, from a hydrostatic or a settled state.
 #include <fmt/format.h>
 #include <algorithm>
 #include <cmath>

@@ -1,5 +1,5 @@
-// A layer on a slope, periodic along it (docs/method.md section 6): gravity tilted by the angle,
-// a no-slip (or Coulomb) base, the steady Bagnold, Nusselt or plug solutions.
+// A layer on a slope, periodic along it (docs/method.md, Validation cases): gravity tilted by the
+// angle, a no-slip (or Coulomb) base, the steady Bagnold, Nusselt or plug solutions.
 #include <fmt/format.h>
 #include <algorithm>
 #include <cmath>

@@ -41,7 +41,7 @@ enum class Regularisation { cap, smooth };
 
 // The viscosity that carries a yield stress `yield` (Pa) at the shear rate |gamma| (1/s):
 // min(yield/|gamma|, eta_max) (cap), or min(yield/sqrt(|gamma|^2 + lambda^2), eta_max) (smooth);
-// zero without strength (docs/method.md section 1). Every yield-stress law regularises this way.
+// zero without strength (docs/method.md, Rheology). Every yield-stress law regularises this way.
 double plastic_viscosity(double yield, double shear_rate, Regularisation regularisation,
                          double eta_max, double smooth_rate);
 

@@ -1,5 +1,5 @@
 // A constant friction coefficient, mu = tan(phi): the Drucker-Prager-like plastic law of SPH
-// granular models, regularised like mu(I) (docs/method.md section 1). Below the friction angle
+// granular models, regularised like mu(I) (docs/method.md, Rheology). Below the friction angle
 // a layer on an incline holds (creeping at the cap's rate); above it, it accelerates.
 #include <algorithm>
 #include <cmath>

@@ -1,6 +1,6 @@
 // Herschel-Bulkley: a yield stress and a power-law consistency, tau = tau_y + K |gamma|^n where
 // it flows (mud, debris flows, pastes; Bingham for n = 1), regularised like mu(I)
-// (docs/method.md section 1): eta = min(tau_y/r + K r^(n-1), eta_max) with r = |gamma| (cap) or
+// (docs/method.md, Rheology): eta = min(tau_y/r + K r^(n-1), eta_max) with r = |gamma| (cap) or
 // sqrt(|gamma|^2 + smooth_rate^2) (smooth).
 #include <algorithm>
 #include <cmath>

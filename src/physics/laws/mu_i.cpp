@@ -1,4 +1,4 @@
-// The mu(I) rheology of Jop, Forterre & Pouliquen (2006), docs/method.md section 1: the glass
+// The mu(I) rheology of Jop, Forterre & Pouliquen (2006), docs/method.md, Rheology: the glass
 // beads of the seed paper by default.
 #include <fmt/format.h>
 
