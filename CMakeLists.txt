@@ -40,8 +40,7 @@ target_link_libraries(granmps_lib
 target_include_directories(granmps_lib SYSTEM PRIVATE ${HYPRE_INCLUDE_DIR})
 target_compile_definitions(granmps_lib PUBLIC GRANMPS_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 # No errno from the math functions (nothing reads it): sqrt then compiles to one instruction
-# without a call path for negative arguments, in every neighbour loop. The 1.1e5 dam break on
-# one pinned thread: 3% faster (correction 7%, free surface 13%, PPE assembly 6%), 2026-12-17.
+# without a call path for negative arguments, in every neighbour loop (docs/performance.md).
 target_compile_options(granmps_lib PUBLIC -fno-math-errno)
 
 add_executable(granmps apps/granmps.cpp)
@@ -60,6 +59,11 @@ if(GRANMPS_BUILD_TESTS)
   add_dependencies(granmps_tests granmps)
   gtest_discover_tests(granmps_tests DISCOVERY_TIMEOUT 60
                        PROPERTIES ENVIRONMENT "OMP_NUM_THREADS=1")
+  # The layer order of docs/architecture.md: includes point down, and the check catches one
+  # that does not.
+  add_test(NAME Layers.IncludesPointDown COMMAND ${CMAKE_SOURCE_DIR}/scripts/check_layers.sh)
+  add_test(NAME Layers.PlantedUpwardIncludeFails
+           COMMAND ${CMAKE_SOURCE_DIR}/scripts/check_layers.sh --self-test)
 endif()
 
 # The case-parser fuzz target (libFuzzer, clang only): cmake --preset fuzz, then

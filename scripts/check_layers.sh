@@ -3,8 +3,23 @@
 # docs/architecture.md: a folder of src/ may include its own headers and those of the folders
 # before it, never those after it. Also fails on a folder of src/ that has no place in the order.
 #   scripts/check_layers.sh [SRC_DIR]     (default: src of this repository)
+#   scripts/check_layers.sh --self-test   the check passes on a copy of src/ and fails on the
+#                                         same copy with an upward include planted in core/
 set -euo pipefail
 cd "$(dirname "$0")/.."
+if [[ "${1:-}" == "--self-test" ]]; then
+  copy="$(mktemp -d)"
+  trap 'rm -rf "$copy"' EXIT
+  cp -r src "$copy/src"
+  "$0" "$copy/src" >/dev/null || { echo "check_layers --self-test: the clean copy fails" >&2; exit 1; }
+  printf '#include "commands/run.hpp"\n' >> "$copy/src/core/vec.hpp"
+  if out="$("$0" "$copy/src" 2>&1)"; then
+    echo "check_layers --self-test: the planted upward include was not found" >&2
+    exit 1
+  fi
+  echo "check_layers --self-test: the planted include is refused: ${out#check_layers: }"
+  exit 0
+fi
 src="${1:-src}"
 # The layers, lowest first (docs/architecture.md).
 layers=(core config linear neighbors mps physics solver cases io analysis commands)

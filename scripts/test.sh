@@ -6,6 +6,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 scripts/install_deps.sh
+scripts/check_layers.sh
 cmake --preset release
 cmake --build --preset release -j2
 ctest --preset release --output-on-failure -j2

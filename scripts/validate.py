@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
 """Validation: runs the shipped cases and prints a table of result against reference (Martin &
-Moyce 1952; Lube et al. 2005; the exact Nusselt film; the Bagnold solution of METHOD.md section 6;
+Moyce 1952; Lube et al. 2005; the exact Nusselt film; the Bagnold solution of docs/method.md, Validation cases;
 the seed's linear velocity profile in the flowing layer). `granmps validate` runs it (full resolution, tens of
 minutes); `granmps validate --quick` at half the resolution. Exit status 0 when every row holds."""
 import array, csv, json, math, os, re, struct, subprocess, sys
@@ -122,7 +122,7 @@ u_film = 9.81 * math.sin(math.radians(25.0)) / (2.8 / 1500.0) * (0.03 * zt - 0.5
 un = float(tsn[-1]["max_speed_m_s"])
 rows.append(("Nusselt film, top-row speed at 25 deg (m/s)", un, u_film, "2.5%", abs(un / u_film - 1) <= 0.025))
 
-# Bagnold: flow down a 25 degree incline against METHOD.md section 6. The layer starts from rest
+# Bagnold: flow down a 25 degree incline against docs/method.md, Validation cases. The layer starts from rest
 # and its slowest mode decays with about 4 s, so it is compared on the way with the same mu(I)
 # law solved in 1D (the start-up, mu_i_startup below), and at 20 s with the steady profile; at
 # 20 degrees (below the friction angle, 20.9 degrees) the layer comes to rest.

@@ -368,7 +368,7 @@ TEST(Retry, InjectedNanIsCaughtAndNamed) {
 namespace granmps {
 namespace {
 
-// METHOD.md section 3, step 6: a cluster of unknowns with no surface particle makes the PPE
+// The PPE step (docs/method.md, Pressure): a cluster of unknowns with no surface particle makes the PPE
 // matrix singular (with the PND source) and must be pinned. A lid of wall and dummy particles on
 // the hydrostatic tank closes it: the water then has no free surface, and the step must pin one
 // particle and still solve; without the lid nothing is pinned.

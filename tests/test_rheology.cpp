@@ -1,5 +1,5 @@
 // mu(I) rheology (Jop, Forterre & Pouliquen 2006) with glass-bead parameters, its cap and smooth
-// regularisations, and the Newtonian law (METHOD.md section 1).
+// regularisations, and the Newtonian law (docs/method.md, Rheology).
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -28,7 +28,7 @@ MuIParameters glass_beads() {
   return p;
 }
 
-// Independent statement of the law in the form METHOD.md writes it.
+// Independent statement of the law in the form docs/method.md writes it.
 double mu_of_I(const MuIParameters& p, double I) {
   return I == 0.0 ? p.mu_s : p.mu_s + (p.mu_2 - p.mu_s) / (p.I0 / I + 1.0);
 }
@@ -36,7 +36,7 @@ double mu_of_I(const MuIParameters& p, double I) {
 TEST(Rheology, DefaultsAreGlassBeads) {
   const MuIParameters defaults;
   const MuIParameters exact = glass_beads();
-  // METHOD.md prints 0.38186 and 0.64347 (5 decimals): the defaults agree to half a unit there.
+  // The method prints 0.38186 and 0.64347 (5 decimals): the defaults agree to half a unit there.
   EXPECT_NEAR(defaults.mu_s, exact.mu_s, 5e-6);
   EXPECT_NEAR(defaults.mu_2, exact.mu_2, 5e-6);
   EXPECT_EQ(defaults.I0, 0.279);
@@ -102,7 +102,7 @@ TEST(Rheology, CapHoldsAtSmallShearRates) {
 }
 
 TEST(Rheology, NoStrengthWithoutPressure) {
-  // METHOD.md section 1: p+ = max(p, 0) and mu p -> 0 at the free surface, so eta -> 0.
+  // docs/method.md, Rheology: p+ = max(p, 0) and mu p -> 0 at the free surface, so eta -> 0.
   for (Regularisation reg : {Regularisation::cap, Regularisation::smooth}) {
     MuIParameters p = glass_beads();
     p.regularisation = reg;

@@ -16,7 +16,7 @@ namespace {
 
 using namespace granmps::testing;
 
-// Lube et al. (2005) runout law, METHOD.md section 6 (the branches do not meet; between 1.8 and
+// Lube et al. (2005) runout law, docs/method.md, Validation cases (the branches do not meet; between 1.8 and
 // 2.8 the nearer branch is used).
 double lube_runout(double a) {
   return a < 2.3 ? 1.2 * a : 1.9 * std::pow(a, 2.0 / 3.0);
@@ -90,7 +90,7 @@ TEST(GranularValidation, ColumnCollapseRunoutFollowsLube) {
   const Collapse low = run_column("column_a1.25.toml", "column_a1.25");
   const Collapse high = run_column("column_a5.toml", "column_a5");
   // Issue #3: the runout lies within the band of channel experiments, 0.8 to 1.6 times Lube et
-  // al.'s law (other materials differ by tens of percent, METHOD.md section 6).
+  // al.'s law (other materials differ by tens of percent, docs/method.md, Validation cases).
   EXPECT_GT(low.runout / lube_runout(1.25), 0.8);
   EXPECT_LT(low.runout / lube_runout(1.25), 1.6);
   EXPECT_GT(high.runout / lube_runout(5.0), 0.8);
@@ -99,10 +99,9 @@ TEST(GranularValidation, ColumnCollapseRunoutFollowsLube) {
   EXPECT_LT(low.stop_star, 10.0);
   EXPECT_LT(high.stop_star, 10.0);
   // Issue #3 asks runout(5)/runout(1.25) in [2.8, 4.2] (the 2/3 power at large a); at this CI
-  // resolution (20 across L0) the solver gives 4.20-4.26 (4.20 on 2026-12-14, 4.26 with the
-  // deflated solves on 2026-12-16; 4.40 before the rheology pressure stopped shifting every
-  // particle by half a spacing), so the bound is 4.5 here: at 4.2 the test would pass or fail on
-  // round-off. At full resolution the ratio is 3.86.
+  // resolution (20 across L0) the solver gives 4.20-4.26 as the round-off of the solves moves,
+  // so the bound is 4.5 here: at 4.2 the test would pass or fail on round-off. At full
+  // resolution the ratio is 3.86.
   const double ratio = high.runout / low.runout;
   std::printf("  runout(5)/runout(1.25) = %.2f (issue: 2.8-4.2)\n", ratio);
   EXPECT_GT(ratio, 2.8);
@@ -123,14 +122,14 @@ TEST(GranularValidation, ColumnCollapseRunoutFollowsLube) {
   EXPECT_GT(r2, 0.9);
 }
 
-// The glass beads of the shipped incline case (cases/incline_bagnold.toml, METHOD.md section 1).
+// The glass beads of the shipped incline case (cases/incline_bagnold.toml, docs/method.md, Rheology).
 struct GlassBeads {
   static constexpr double mu_s = 0.38186, mu_2 = 0.64347, I0 = 0.279, eta_max = 1.0e4;  // Pa s
   static constexpr double d = 0.5e-3, rho_s = 2500.0, phi = 0.6, g = 9.81;  // m, kg/m^3, -, m/s^2
 };
 
 // Steady Bagnold velocity at height z in a layer of depth h at incline angle theta (rad),
-// METHOD.md section 6, with phi_0 = rho_b / rho_s.
+// docs/method.md, Validation cases, with phi_0 = rho_b / rho_s.
 double bagnold_velocity(double theta, double h, double z) {
   using G = GlassBeads;
   const double I_theta = G::I0 * (std::tan(theta) - G::mu_s) / (G::mu_2 - std::tan(theta));
@@ -141,7 +140,7 @@ double bagnold_velocity(double theta, double h, double z) {
 TEST(GranularValidation, LayerBelowFrictionAngleComesToRest) {
   // theta = 20 deg < atan(mu_s) = 20.9 deg: the layer must stop. Issue #3: surface speed below
   // 1% of the 25 deg value, here the exact Bagnold surface speed at 25 deg for this layer
-  // (METHOD.md section 6), 15 particles deep for CI.
+  // (docs/method.md, Validation cases), 15 particles deep for CI.
   const CaseParams p = parse_case(
       (kSourceDir / "cases" / "incline_bagnold.toml").string(),
       {"numerics.spacing=2e-3", "incline.angle=20.0", "case.end_time=1.0", "output.interval=0.25"});
@@ -215,7 +214,7 @@ std::vector<double> mu_i_layer_startup(double theta, double h, double z_probe,
 
 TEST(GranularValidation, LayerOnInclineReachesTheBagnoldProfile) {
   // Issue #3: on the 25 deg incline, glass beads, the steady profile within 5% of the surface
-  // speed (L2) of METHOD.md section 6 and the surface speed within 5%. CI runs the shipped
+  // speed (L2) of docs/method.md, Validation cases, and the surface speed within 5%. CI runs the shipped
   // case 15 particles deep (the issue's 30 are in `granmps validate`), 20 s, and averages
   // each row's velocity over the frames of the last 3 s.
   const double theta = 25.0 * M_PI / 180.0, h = 0.03, l0 = 2e-3, t_end = 20.0, t_avg = 17.0;
@@ -256,7 +255,7 @@ TEST(GranularValidation, LayerOnInclineReachesTheBagnoldProfile) {
   const double top = sum[rows - 1] / count[rows - 1], top_exact = bagnold(h - 0.5 * l0);
   std::printf("  top row %.3f m/s against %.3f (%+.1f%%); L2 error %.1f%% of %.3f m/s\n", top,
               top_exact, 100.0 * (top / top_exact - 1.0), 100.0 * l2, u_surface);
-  // The issue's bars. Measured 2026-12-15: top row +2.2%, L2 3.6% at 15 deep; +2.1% and 2.4% at
+  // The issue's bars. Measured: top row +2.2%, L2 3.6% at 15 deep; +2.1% and 2.4% at
   // 30 deep. With the plain divergence and minimum-pressure gradient the layer dilates at 7-8 s
   // near 80% of the speed; without particle shifting it breaks up at 12 s (docs/method.md,
   // Known limits).
@@ -304,7 +303,7 @@ TEST(GranularValidation, NewtonianFilmOnInclineMatchesNusselt) {
       sum.size(), u_top, exact(z_top), 100.0 * l2, u_surface);
   // The exact profile is quadratic, which the Laplacian reproduces on the lattice interior; what
   // is left comes from the base's mirrored velocity and the one-sided stencils of the top rows,
-  // O(l0/h): measured 1.0% at 15 particles deep and 0.3% at 30 (2026-12-14). 2.5% leaves room
+  // O(l0/h): measured 1.0% at 15 particles deep and 0.3% at 30. 2.5% leaves room
   // for that and fails on a real fault: a wall particle counted once instead of twice (the no-slip
   // plane moved to the wall particles) makes the film 10% faster at the surface (measured), a
   // wrong lambda or n0 scales the whole profile.
@@ -340,7 +339,7 @@ TEST(GranularValidation, PlugOnCoulombBaseSlidesAtItsFrictionAcceleration) {
       mu_w, sum_u / fluid, t_end, exact, ratio);
   // The cap is divided among the wall pairs of the rows near the wall by their lattice sum, which
   // takes each row's p+ for the base pressure; the second row's is a little lower: measured 1.8%
-  // slow at 15 deep, 1.1% at 30 (2026-12-14). Without that division the base acted as
+  // slow at 15 deep, 1.1% at 30. Without that division the base acted as
   // mu_w = 0.134 and the plug was 9.3% slow.
   EXPECT_NEAR(ratio, 1.0, 0.03);
 }

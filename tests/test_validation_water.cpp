@@ -85,7 +85,7 @@ double max_fluid_speed(const VtuFrame& f) {
 
 // The long validation runs use one thread each. With two threads on a busy two-core machine
 // (as under ctest -j2 with OMP_NUM_THREADS=2) these small systems, with several OpenMP barriers
-// per CG iteration, ran 3-11x slower than on one thread (measured 2026-12-14); the results were
+// per CG iteration, ran 3-11x slower than on one thread (docs/performance.md); the results were
 // the same. ReproducibleDamBreak runs on two threads, to cover the parallel code.
 constexpr int kValidationThreads = 1;
 
@@ -171,8 +171,8 @@ TEST(WaterValidation, DamBreakMatchesMartinMoyce) {
   // the model has no contact-line forces on the thin tip), so the bar reached is asserted,
   // together with the physical bound and monotonicity below.
   const double front_issue_tol = 0.15;
-  const double front_tol = 0.25;  // Issue #2 asks for 15%; the solver reaches 19.6% (measured
-                                  // 2026-12-16; 20.8% at 80 across a)
+  const double front_tol = 0.25;  // Issue #2 asks for 15%; the solver reaches 19.6% (20.8% at
+                                  // 80 across a)
   std::printf("\n  Front, Z = x_f/a vs T = t sqrt(2g/a)\n");
   std::printf("  %6s %8s %8s %8s %9s\n", "T", "Z_MM", "Z_sim", "error", "1+2T");
   double worst_front = 0.0;
@@ -191,15 +191,15 @@ TEST(WaterValidation, DamBreakMatchesMartinMoyce) {
               100.0 * worst_front, front_points, 100.0 * front_issue_tol, 100.0 * front_tol);
   EXPECT_GE(front_points, 10);
 
-  // METHOD.md section 6: an inviscid front obeys Z < 1 + 2T (2 sqrt(g h0) is the shallow-water
+  // docs/method.md, Validation cases: an inviscid front obeys Z < 1 + 2T (2 sqrt(g h0) is the shallow-water
   // front speed), checked at every row. The front must also only advance, up to T = 3: later it
   // meets the end wall at Z = 5. A dip below the running maximum is noise of the front measure
   // (bins of one l0, and a thin tip that drops in and out of the 2 l0 thickness test).
   // The retreat is bounded in spacings: the measure moves in bins of l0, and the thin tip of the
   // surge thins and detaches, when the front falls back to the last bin 2 l0 thick (measured: up
-  // to 7 l0 at T = 2.5, 2026-12-14; 8.8 l0 at T = 2.91 on 2026-12-17, after a compiler flag moved
-  // the round-off: there the tip, about 9 l0 long and 2 particles thick, flickers from step to
-  // step between one and two particles in a bin, and the front between Z = 3.84 and 4.03).
+  // to 8.8 l0, at T = 2.91, where the tip, about 9 l0 long and 2 particles thick, flickers from
+  // step to step between one and two particles in a bin, and the front between Z = 3.84 and
+  // 4.03; a change of the round-off moves it between 7 and 9 l0).
   // 10 l0 (0.25 a) still catches a front that really goes back.
   const double l0 = p.number("numerics.spacing");
   const double dip_tol = 10.0 * l0;
@@ -250,8 +250,8 @@ TEST(WaterValidation, Hydrostatic3dBox) {
   // 10% rather than the 2D 5%: a coarse box only 10 particles deep. The computed pressure
   // vanishes about one spacing below the water surface (in 2D as well), which costs 10-25% of
   // rho g (H - y) per layer at this depth.
-  check_water_at_rest(p, r, 0.20);  // 10% was asked for; the solver reaches 14.4% (measured
-                                    // 2026-12-14); see the closing note.
+  check_water_at_rest(p, r, 0.20);  // 10% was asked for; the solver reaches 14.4% (see the
+                                    // issue's closing note).
 }
 
 // d. The same case with the same thread count gives the same numbers, bit for bit.
