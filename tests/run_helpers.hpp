@@ -18,6 +18,7 @@
 #include <sstream>
 #include <stdexcept>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "cases/params.hpp"
@@ -105,6 +106,35 @@ inline double gravity_magnitude(const CaseParams& p) {
   double g2 = 0.0;
   for (double c : p.numbers("gravity.vector")) g2 += c * c;
   return std::sqrt(g2);
+}
+
+// Mean velocity along x of the material particles of a frame, m/s.
+inline double mean_velocity(const VtuFrame& f) {
+  double sum = 0.0;
+  int n = 0;
+  for (std::size_t i = 0; i < f.points.size(); ++i)
+    if (f.scalars.at("kind")[i] == 0.0) {
+      sum += f.vectors.at("velocity")[i][0];
+      ++n;
+    }
+  return n > 0 ? sum / n : 0.0;
+}
+
+// The rows of a layer that stays on its lattice (an incline): each row's mean height and mean
+// velocity along x, from the base up; rows are l0 apart from y = l0/2.
+inline std::vector<std::pair<double, double>> row_profile(const VtuFrame& f, double l0) {
+  std::map<long, std::pair<double, double>> sum;  // row -> (sum y, sum u)
+  std::map<long, int> count;
+  for (std::size_t i = 0; i < f.points.size(); ++i) {
+    if (f.scalars.at("kind")[i] != 0.0) continue;
+    const long row = std::lround(f.points[i][1] / l0 - 0.5);
+    sum[row].first += f.points[i][1];
+    sum[row].second += f.vectors.at("velocity")[i][0];
+    ++count[row];
+  }
+  std::vector<std::pair<double, double>> rows;
+  for (const auto& [row, s] : sum) rows.emplace_back(s.first / count[row], s.second / count[row]);
+  return rows;
 }
 
 // What a run leaves behind, loaded into memory.

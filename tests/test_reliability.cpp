@@ -368,9 +368,9 @@ TEST(Retry, InjectedNanIsCaughtAndNamed) {
 namespace granmps {
 namespace {
 
-// The PPE step (docs/method.md, Pressure): a cluster of unknowns with no surface particle makes the PPE
-// matrix singular (with the PND source) and must be pinned. A lid of wall and dummy particles on
-// the hydrostatic tank closes it: the water then has no free surface, and the step must pin one
+// The PPE step (docs/method.md, Pressure): a cluster of unknowns with no surface particle makes the
+// PPE matrix singular (with the PND source) and must be pinned. A lid of wall and dummy particles
+// on the hydrostatic tank closes it: the water then has no free surface, and the step must pin one
 // particle and still solve; without the lid nothing is pinned.
 TEST(Ppe, ClosedBoxIsPinnedOnceAndSolves) {
   for (const bool lid : {false, true}) {

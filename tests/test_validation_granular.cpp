@@ -16,8 +16,8 @@ namespace {
 
 using namespace granmps::testing;
 
-// Lube et al. (2005) runout law, docs/method.md, Validation cases (the branches do not meet; between 1.8 and
-// 2.8 the nearer branch is used).
+// Lube et al. (2005) runout law, docs/method.md, Validation cases (the branches do not meet;
+// between 1.8 and 2.8 the nearer branch is used).
 double lube_runout(double a) {
   return a < 2.3 ? 1.2 * a : 1.9 * std::pow(a, 2.0 / 3.0);
 }
@@ -122,7 +122,8 @@ TEST(GranularValidation, ColumnCollapseRunoutFollowsLube) {
   EXPECT_GT(r2, 0.9);
 }
 
-// The glass beads of the shipped incline case (cases/incline_bagnold.toml, docs/method.md, Rheology).
+// The glass beads of the shipped incline case (cases/incline_bagnold.toml, docs/method.md,
+// Rheology).
 struct GlassBeads {
   static constexpr double mu_s = 0.38186, mu_2 = 0.64347, I0 = 0.279, eta_max = 1.0e4;  // Pa s
   static constexpr double d = 0.5e-3, rho_s = 2500.0, phi = 0.6, g = 9.81;  // m, kg/m^3, -, m/s^2
@@ -214,8 +215,8 @@ std::vector<double> mu_i_layer_startup(double theta, double h, double z_probe,
 
 TEST(GranularValidation, LayerOnInclineReachesTheBagnoldProfile) {
   // Issue #3: on the 25 deg incline, glass beads, the steady profile within 5% of the surface
-  // speed (L2) of docs/method.md, Validation cases, and the surface speed within 5%. CI runs the shipped
-  // case 15 particles deep (the issue's 30 are in `granmps validate`), 20 s, and averages
+  // speed (L2) of docs/method.md, Validation cases, and the surface speed within 5%. CI runs the
+  // shipped case 15 particles deep (the issue's 30 are in `granmps validate`), 20 s, and averages
   // each row's velocity over the frames of the last 3 s.
   const double theta = 25.0 * M_PI / 180.0, h = 0.03, l0 = 2e-3, t_end = 20.0, t_avg = 17.0;
   const auto bagnold = [&](double z) { return bagnold_velocity(theta, h, z); };
@@ -277,30 +278,17 @@ TEST(GranularValidation, NewtonianFilmOnInclineMatchesNusselt) {
   const double accel_over_nu = 1500.0 * 9.81 * std::sin(theta) / 2.8;
   const auto exact = [&](double z) { return accel_over_nu * (h * z - 0.5 * z * z); };
   // Rows of the lattice (the film stays layered): mean u of each row at its mean height.
-  std::map<long, std::pair<double, double>> sum;  // row -> (sum y, sum u)
-  std::map<long, int> count;
-  const auto& f = r.last_frame;
-  for (std::size_t i = 0; i < f.points.size(); ++i) {
-    if (f.scalars.at("kind")[i] != 0.0) continue;
-    const long row = std::lround(f.points[i][1] / l0 - 0.5);
-    sum[row].first += f.points[i][1];
-    sum[row].second += f.vectors.at("velocity")[i][0];
-    ++count[row];
-  }
-  double err2 = 0.0, u_top = 0.0, z_top = 0.0;
-  for (const auto& [row, s] : sum) {
-    const double z = s.first / count[row], u = s.second / count[row];
-    err2 += (u - exact(z)) * (u - exact(z));
-    u_top = u;
-    z_top = z;
-  }
+  const auto rows = row_profile(r.last_frame, l0);
+  double err2 = 0.0;
+  for (const auto& [z, u] : rows) err2 += (u - exact(z)) * (u - exact(z));
+  const auto [z_top, u_top] = rows.back();
   const double u_surface = exact(h);
-  const double l2 = std::sqrt(err2 / static_cast<double>(sum.size())) / u_surface;
+  const double l2 = std::sqrt(err2 / static_cast<double>(rows.size())) / u_surface;
   const double top_error = std::abs(u_top / exact(z_top) - 1.0);
   std::printf(
       "  Nusselt film, %zu rows: surface row %.4f m/s (exact %.4f), L2 error %.2f%% of the "
       "surface speed %.4f m/s\n",
-      sum.size(), u_top, exact(z_top), 100.0 * l2, u_surface);
+      rows.size(), u_top, exact(z_top), 100.0 * l2, u_surface);
   // The exact profile is quadratic, which the Laplacian reproduces on the lattice interior; what
   // is left comes from the base's mirrored velocity and the one-sided stencils of the top rows,
   // O(l0/h): measured 1.0% at 15 particles deep and 0.3% at 30. 2.5% leaves room
@@ -323,20 +311,13 @@ TEST(GranularValidation, PlugOnCoulombBaseSlidesAtItsFrictionAcceleration) {
                   fmt::format("material.wall_friction_coefficient={}", mu_w)});
   const RunOutput r = run_and_load(p, "coulomb", 1);
   ASSERT_EQ(r.summary.at("status"), "completed") << r.failure;
-  double sum_u = 0.0;
-  int fluid = 0;
-  const auto& f = r.last_frame;
-  for (std::size_t i = 0; i < f.points.size(); ++i)
-    if (f.scalars.at("kind")[i] == 0.0) {
-      sum_u += f.vectors.at("velocity")[i][0];
-      ++fluid;
-    }
+  const double u = mean_velocity(r.last_frame);
   const double exact = 9.81 * (std::sin(theta) - mu_w * std::cos(theta)) * t_end;
-  const double ratio = sum_u / fluid / exact;
+  const double ratio = u / exact;
   std::printf(
       "  plug on a Coulomb base, mu_w = %.2f: mean u %.4f m/s at %.1f s, exact %.4f m/s "
       "(ratio %.4f)\n",
-      mu_w, sum_u / fluid, t_end, exact, ratio);
+      mu_w, u, t_end, exact, ratio);
   // The cap is divided among the wall pairs of the rows near the wall by their lattice sum, which
   // takes each row's p+ for the base pressure; the second row's is a little lower: measured 1.8%
   // slow at 15 deep, 1.1% at 30. Without that division the base acted as

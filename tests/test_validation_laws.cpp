@@ -21,16 +21,10 @@ using namespace granmps::testing;
 
 constexpr double kTheta = 25.0 * std::numbers::pi / 180.0, kG = 9.81;  // rad, m/s^2
 
-// Mean downslope velocity of the material particles of a frame, m/s.
-double mean_velocity(const VtuFrame& f) {
-  double sum = 0.0;
-  int n = 0;
-  for (std::size_t i = 0; i < f.points.size(); ++i)
-    if (f.scalars.at("kind")[i] == 0.0) {
-      sum += f.vectors.at("velocity")[i][0];
-      ++n;
-    }
-  return sum / n;
+// The acceleration of the mean velocity between the second frame and the last, m/s^2.
+double mean_acceleration(const RunOutput& r, double t1, double t2) {
+  EXPECT_GE(r.late_frames.size(), 4u);
+  return (mean_velocity(r.late_frames.back()) - mean_velocity(r.late_frames.at(1))) / (t2 - t1);
 }
 
 // The glass-bead layer of cases/incline_bagnold.toml with the constant-friction law at `phi` deg.
@@ -49,15 +43,13 @@ TEST(LawValidation, ConstantFrictionSlidesAtItsAccelerationBelowTheSlope) {
   const double phi = 20.0, t1 = 0.1, t2 = 0.3;
   const RunOutput r = run_constant_friction(phi, t2);
   ASSERT_EQ(r.summary.at("status"), "completed") << r.failure;
-  ASSERT_GE(r.late_frames.size(), 4u);
-  const double u1 = mean_velocity(r.late_frames[1]), u2 = mean_velocity(r.late_frames.back());
-  const double a = (u2 - u1) / (t2 - t1);
+  const double a = mean_acceleration(r, t1, t2);
   const double exact =
       kG * (std::sin(kTheta) - std::tan(phi * std::numbers::pi / 180.0) * std::cos(kTheta));
   std::printf(
-      "  constant friction %.0f deg: mean u %.4f m/s at %.1f s, %.4f at %.1f s: "
-      "a = %.4f m/s^2, exact %.4f (ratio %.4f)\n",
-      phi, u1, t1, u2, t2, a, exact, a / exact);
+      "  constant friction %.0f deg: mean u %.4f m/s at %.1f s: a = %.4f m/s^2 from %.1f s, "
+      "exact %.4f (ratio %.4f)\n",
+      phi, mean_velocity(r.late_frames.back()), t2, a, t1, exact, a / exact);
   // The base's shear band is one or two rows thick (the law has no rate dependence to widen
   // it), and the first rows' |gamma|, from the corrected gradient over 2.1 l0, averages the band
   // with the slower-sheared rows above: eta = mu p / |gamma| comes out too high there and the
@@ -74,15 +66,14 @@ TEST(LawValidation, ConstantFrictionHoldsAboveTheSlope) {
   const double phi = 30.0, t1 = 0.1, t2 = 0.3;
   const RunOutput r = run_constant_friction(phi, t2);
   ASSERT_EQ(r.summary.at("status"), "completed") << r.failure;
-  ASSERT_GE(r.late_frames.size(), 4u);
-  const double u1 = mean_velocity(r.late_frames[1]), u2 = mean_velocity(r.late_frames.back());
-  const double a = (u2 - u1) / (t2 - t1);
+  const double a = mean_acceleration(r, t1, t2);
+  const double u2 = mean_velocity(r.late_frames.back());
   const double a20 =
       kG * (std::sin(kTheta) - std::tan(20.0 * std::numbers::pi / 180.0) * std::cos(kTheta));
   std::printf(
-      "  constant friction %.0f deg: mean u %.5f m/s at %.1f s, %.5f at %.1f s "
-      "(a = %.5f m/s^2); the 20 deg layer's exact a = %.4f m/s^2, mean u %.4f m/s\n",
-      phi, u1, t1, u2, t2, a, a20, a20 * t2);
+      "  constant friction %.0f deg: mean u %.5f m/s at %.1f s (a = %.5f m/s^2 from %.1f s); "
+      "the 20 deg layer's exact a = %.4f m/s^2, mean u %.4f m/s\n",
+      phi, u2, t2, a, t1, a20, a20 * t2);
   // The release from the lattice's hydrostatic state moves the layer by half a millimetre in
   // the first 0.1 s (mean u 4.7 mm/s at 15 deep), then it holds: measured a = 0.0015 m/s^2,
   // 0.16% of the 20 deg layer's, with only the surface row, at p+ near 0, creeping. A layer that
@@ -118,19 +109,7 @@ TEST(LawValidation, HerschelBulkleyFilmReachesItsPlugProfile) {
   const RunOutput r = run_and_load(p, "herschel_bulkley", 1);
   ASSERT_EQ(r.summary.at("status"), "completed") << r.failure;
   // Rows of the lattice (the film stays layered): mean u of each row at its mean height.
-  std::map<long, std::pair<double, double>> sum;  // row -> (sum z, sum u)
-  std::map<long, int> count;
-  const auto& f = r.last_frame;
-  for (std::size_t i = 0; i < f.points.size(); ++i) {
-    if (f.scalars.at("kind")[i] != 0.0) continue;
-    const long row = std::lround(f.points[i][1] / l0 - 0.5);
-    sum[row].first += f.points[i][1];
-    sum[row].second += f.vectors.at("velocity")[i][0];
-    ++count[row];
-  }
-  std::vector<std::pair<double, double>> profile;  // (z, u)
-  for (const auto& [row, s] : sum)
-    profile.emplace_back(s.first / count[row], s.second / count[row]);
+  const std::vector<std::pair<double, double>> profile = row_profile(r.last_frame, l0);
   const double u_plug = hb.u(hb.h);
   // The plug: the rows above z_y move together at the plug velocity.
   double plug_sum = 0.0, plug_min = 1e300, plug_max = -1e300, err2 = 0.0;

@@ -191,16 +191,16 @@ TEST(WaterValidation, DamBreakMatchesMartinMoyce) {
               100.0 * worst_front, front_points, 100.0 * front_issue_tol, 100.0 * front_tol);
   EXPECT_GE(front_points, 10);
 
-  // docs/method.md, Validation cases: an inviscid front obeys Z < 1 + 2T (2 sqrt(g h0) is the shallow-water
-  // front speed), checked at every row. The front must also only advance, up to T = 3: later it
-  // meets the end wall at Z = 5. A dip below the running maximum is noise of the front measure
-  // (bins of one l0, and a thin tip that drops in and out of the 2 l0 thickness test).
-  // The retreat is bounded in spacings: the measure moves in bins of l0, and the thin tip of the
-  // surge thins and detaches, when the front falls back to the last bin 2 l0 thick (measured: up
-  // to 8.8 l0, at T = 2.91, where the tip, about 9 l0 long and 2 particles thick, flickers from
-  // step to step between one and two particles in a bin, and the front between Z = 3.84 and
-  // 4.03; a change of the round-off moves it between 7 and 9 l0).
-  // 10 l0 (0.25 a) still catches a front that really goes back.
+  // docs/method.md, Validation cases: an inviscid front obeys Z < 1 + 2T (2 sqrt(g h0) is the
+  // shallow-water front speed), checked at every row. The front must also only advance, up to T =
+  // 3: later it meets the end wall at Z = 5. A dip below the running maximum is noise of the front
+  // measure (bins of one l0, and a thin tip that drops in and out of the 2 l0 thickness test). The
+  // retreat is bounded in spacings: the measure moves in bins of l0, and the thin tip of the surge
+  // thins and detaches, when the front falls back to the last bin 2 l0 thick (measured: up to 8.8
+  // l0, at T = 2.91, where the tip, about 9 l0 long and 2 particles thick, flickers from step to
+  // step between one and two particles in a bin, and the front between Z = 3.84 and 4.03; a change
+  // of the round-off moves it between 7 and 9 l0). 10 l0 (0.25 a) still catches a front that really
+  // goes back.
   const double l0 = p.number("numerics.spacing");
   const double dip_tol = 10.0 * l0;
   int over_bound = 0;

@@ -1,10 +1,9 @@
 #include "cases/case_type.hpp"
 
 #include <fmt/format.h>
-#include <algorithm>
-#include <stdexcept>
 
 #include "cases/lattice.hpp"
+#include "config/registry.hpp"
 
 namespace granmps {
 
@@ -22,14 +21,11 @@ const std::vector<const CaseType*>& case_types() {
 }
 
 const CaseType& case_type(const std::string& name) {
-  for (const CaseType* t : case_types())
-    if (t->name == name) return *t;
-  throw std::logic_error(fmt::format("no case type \"{}\" is registered", name));
+  return find_named(case_types(), name, "case type");
 }
 
 bool CaseType::reads(const std::string& key) const {
-  return std::any_of(keys.begin(), keys.end(), [&](const KeySpec& k) { return k.key == key; }) ||
-         std::find(shared_keys.begin(), shared_keys.end(), key) != shared_keys.end();
+  return reads_key(keys, shared_keys, key);
 }
 
 template <int D>

@@ -152,38 +152,43 @@ std::vector<KeySpec> numerics_keys() {
   return k;
 }
 
+// The numerics keys that are plain numbers, and the settings they fill.
+template <int D>
+constexpr std::pair<const char*, double SolverSettings<D>::*> number_settings[] = {
+    {"numerics.spacing", &SolverSettings<D>::spacing},
+    {"numerics.re_density", &SolverSettings<D>::re_density},
+    {"numerics.re_gradient", &SolverSettings<D>::re_gradient},
+    {"numerics.re_laplacian", &SolverSettings<D>::re_laplacian},
+    {"numerics.neighbor_skin", &SolverSettings<D>::neighbor_skin},
+    {"numerics.courant", &SolverSettings<D>::courant},
+    {"numerics.courant_limit", &SolverSettings<D>::courant_limit},
+    {"numerics.force_number", &SolverSettings<D>::force_number},
+    {"numerics.dt_max", &SolverSettings<D>::dt_max},
+    {"numerics.dt_initial", &SolverSettings<D>::dt_initial},
+    {"numerics.gamma_s", &SolverSettings<D>::gamma_s},
+    {"numerics.compressibility", &SolverSettings<D>::compressibility},
+    {"numerics.pnd_relaxation", &SolverSettings<D>::pnd_relaxation},
+    {"numerics.surface_beta", &SolverSettings<D>::surface_beta},
+    {"numerics.surface_count_ratio", &SolverSettings<D>::surface_count_ratio},
+    {"numerics.collision_distance", &SolverSettings<D>::collision_distance},
+    {"numerics.restitution", &SolverSettings<D>::restitution},
+    {"numerics.shifting", &SolverSettings<D>::shifting},
+    {"numerics.ppe_tolerance", &SolverSettings<D>::ppe_tolerance},
+    {"numerics.viscosity_tolerance", &SolverSettings<D>::viscosity_tolerance}};
+
 template <int D>
 void read_numerics(const CaseParams& p, double max_viscosity, SolverSettings<D>& s) {
-  s.spacing = p.number("numerics.spacing");
-  s.re_density = p.number("numerics.re_density");
-  s.re_gradient = p.number("numerics.re_gradient");
-  s.re_laplacian = p.number("numerics.re_laplacian");
-  s.neighbor_skin = p.number("numerics.neighbor_skin");
-  s.courant = p.number("numerics.courant");
-  s.courant_limit = p.number("numerics.courant_limit");
+  for (const auto& [key, field] : number_settings<D>) s.*field = p.number(key);
   s.remove_escaped = p.choice<Escaped>("numerics.escaped_particles") == Escaped::remove;
-  s.force_number = p.number("numerics.force_number");
-  s.dt_max = p.number("numerics.dt_max");
-  s.dt_initial = p.number("numerics.dt_initial");
   s.viscosity_scheme = viscosity_scheme(p, max_viscosity, s);
   s.corrected_velocity_gradient = p.boolean("numerics.corrected_velocity_gradient");
   s.gradient_form = p.choice<GradientForm>("numerics.gradient");
   s.corrected_divergence =
       p.choice<DivergenceForm>("numerics.divergence") == DivergenceForm::corrected;
   s.source = p.choice<PpeSource>("numerics.ppe_source");
-  s.gamma_s = p.number("numerics.gamma_s");
-  s.compressibility = p.number("numerics.compressibility");
-  s.pnd_relaxation = p.number("numerics.pnd_relaxation");
   s.clamp_negative_pressure = p.boolean("numerics.clamp_negative_pressure");
-  s.surface_beta = p.number("numerics.surface_beta");
-  s.surface_count_ratio = p.number("numerics.surface_count_ratio");
   s.collision = p.boolean("numerics.collision");
-  s.collision_distance = p.number("numerics.collision_distance");
-  s.restitution = p.number("numerics.restitution");
-  s.shifting = p.number("numerics.shifting");
-  s.ppe_tolerance = p.number("numerics.ppe_tolerance");
   s.ppe_max_iterations = static_cast<int>(p.integer("numerics.ppe_max_iterations"));
-  s.viscosity_tolerance = p.number("numerics.viscosity_tolerance");
   s.viscosity_max_iterations = static_cast<int>(p.integer("numerics.viscosity_max_iterations"));
   s.preconditioner = p.choice<Preconditioner>("numerics.preconditioner");
   s.viscosity_preconditioner = p.choice<Preconditioner>("numerics.viscosity_preconditioner");

@@ -10,6 +10,7 @@
 #include "cases/case_type.hpp"
 #include "cases/numerics.hpp"
 #include "config/case_file.hpp"
+#include "config/registry.hpp"
 #include "physics/rheology_law.hpp"
 
 namespace granmps {
@@ -109,8 +110,7 @@ bool key_applies(const CaseParams& p, const std::string& key) {
     if (!in_block) return false;
   }
   for (const CaseType* t : case_types())
-    if (std::any_of(t->keys.begin(), t->keys.end(), [&](const KeySpec& s) { return s.key == k; }))
-      return case_type(p.string("case.type")).reads(k);
+    if (reads_key(t->keys, {}, k)) return case_type(p.string("case.type")).reads(k);
   for (const RheologyLaw* law : rheology_laws())
     if (law->reads(k)) return rheology_law(p.string("material.rheology")).reads(k);
   return true;

@@ -1,8 +1,8 @@
 #include "physics/rheology_law.hpp"
 
 #include <fmt/format.h>
-#include <algorithm>
-#include <stdexcept>
+
+#include "config/registry.hpp"
 
 namespace granmps {
 
@@ -20,14 +20,11 @@ const std::vector<const RheologyLaw*>& rheology_laws() {
 }
 
 const RheologyLaw& rheology_law(const std::string& name) {
-  for (const RheologyLaw* law : rheology_laws())
-    if (law->name == name) return *law;
-  throw std::logic_error(fmt::format("no rheology law \"{}\" is registered", name));
+  return find_named(rheology_laws(), name, "rheology law");
 }
 
 bool RheologyLaw::reads(const std::string& key) const {
-  return std::any_of(keys.begin(), keys.end(), [&](const KeySpec& k) { return k.key == key; }) ||
-         std::find(shared_keys.begin(), shared_keys.end(), key) != shared_keys.end();
+  return reads_key(keys, shared_keys, key);
 }
 
 void reject_fluid_density(const CaseParams& p) {
