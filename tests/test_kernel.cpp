@@ -1,4 +1,5 @@
-// Lattice reference values of the MPS kernel (METHOD.md section 2, Koshizuka & Oka 1996).
+// Lattice reference values of the MPS kernel (Koshizuka & Oka 1996; the specification
+// that docs/method.md names).
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -11,7 +12,7 @@ namespace granmps {
 namespace tests {
 namespace {
 
-// Half a unit in the 4th significant digit of `value`: the table in METHOD.md is printed to 4
+// Half a unit in the 4th significant digit of `value`: the specification's table is printed to 4
 // significant digits, so a correct lattice sum lies within this of the printed number.
 double half_unit_in_4th_digit(double value) {
   const double exponent = std::floor(std::log10(std::abs(value)));
@@ -26,7 +27,7 @@ struct TableRow {
   int neighbors;  // lattice points with 0 < r < re (counted by hand from the lattice)
 };
 
-// METHOD.md section 2 table; neighbour counts: 2D 2.1: 4+4+4, 3.1: 4+4+4+8+4+4 (r = 1, sqrt2, 2,
+// The specification's table; neighbour counts: 2D 2.1: 4+4+4, 3.1: 4+4+4+8+4+4 (r = 1, sqrt2, 2,
 // sqrt5, sqrt8, 3), 4.0: 44 (r = 4 itself is on the kernel's edge, w = 0); 3D 2.1: 6+12+8+6,
 // 3D 3.1: sum of r3(n) for n = 1..9 = 6+12+8+6+24+24+0+12+30.
 constexpr TableRow kTable[] = {
@@ -35,7 +36,8 @@ constexpr TableRow kTable[] = {
 };
 
 TEST(Kernel, WeightFunction) {
-  // w(r) = re/r - 1 inside, zero outside and at r = 0 (METHOD.md section 2).
+  // w(r) = re/r - 1 inside, zero outside and at r = 0 (the specification that docs/method.md
+  // names).
   EXPECT_DOUBLE_EQ(kernel_weight(1.0, 2.1), 1.1);
   EXPECT_DOUBLE_EQ(kernel_weight(0.5, 2.0), 3.0);
   EXPECT_EQ(kernel_weight(2.1, 2.1), 0.0);

@@ -1,5 +1,5 @@
-// MPS operators (METHOD.md section 2) on perfect and jittered square / cubic lattices: the plain
-// operators are exact for linear (gradient, divergence) and quadratic (Laplacian) fields on a
+// MPS operators (docs/method.md, Pressure) on perfect and jittered square / cubic lattices: the
+// plain operators are exact for linear (gradient, divergence) and quadratic (Laplacian) fields on a
 // perfect lattice, and the corrected velocity gradient stays exact for linear fields on
 // disordered particles where the plain one does not.
 #include <gtest/gtest.h>

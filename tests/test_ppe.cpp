@@ -12,9 +12,9 @@
 
 #include "core/particles.hpp"
 #include "core/vec.hpp"
+#include "linear/linear_system.hpp"
 #include "mps/kernel.hpp"
 #include "neighbors/neighbor_list.hpp"
-#include "physics/linear_system.hpp"
 #include "solver/settings.hpp"
 
 namespace granmps {
@@ -272,7 +272,7 @@ Groups lattice_groups(const Assembled& a, int n, int cell) {
 // deflated solves must meet the same tolerances on the true residual (kResidualFactor), and
 // remove the smooth modes: at 6 spacings a cell, 100 groups on the 60 x 60 lattice, the
 // effective condition number drops from ~(60/1)^2 to ~(6/1)^2 times a constant, so half the
-// iterations is a loose bound (measured 2026-12-16: Jacobi 150 -> 26, IC(0) 59 -> 22 to 1e-8). The
+// iterations is a loose bound (docs/performance.md has the counts measured). The
 // coarse space applies to the next prepare() only: the solve after it is the plain one again.
 TEST_P(Ppe, DeflationReachesTheToleranceInFewerIterations) {
   Assembled a;

@@ -1,6 +1,6 @@
 // |gamma| from the MPS velocity gradient (issue #3): simple shear u_x = s y must give |gamma| = s
 // at interior particles, with and without the corrective matrix. One open MPS code uses
-// sqrt(0.5 D:D), half of this, which halves I (METHOD.md section 1).
+// sqrt(0.5 D:D), half of this, which halves I (docs/method.md, Rheology).
 #include <gtest/gtest.h>
 
 #include <cstdio>

@@ -1,4 +1,5 @@
-// The MPS kernel and its lattice reference values (Koshizuka & Oka 1996; METHOD.md section 2).
+// The MPS kernel and its lattice reference values (Koshizuka & Oka 1996; the specification
+// that docs/method.md names).
 #pragma once
 #include <cmath>
 

@@ -1,4 +1,4 @@
-// MPS particle operators at one particle i (METHOD.md section 2). Each sums over the step's
+// MPS particle operators at one particle i (docs/method.md, Pressure). Each sums over the step's
 // neighbour list, filtered by its own radius and by a predicate on the neighbour, so that one list
 // serves all of them. Callers loop over particles under OpenMP.
 #pragma once
@@ -151,7 +151,7 @@ Vec<D> pressure_gradient(const Neighborhood<D>& nb, std::size_t i, const KernelR
     if (form == GradientForm::corrected_minimum) {
       // At p_i = 0 (the free surface) the repulsion vanishes, and a consistent gradient holds a
       // surface particle wherever it sits over the row below: the surface row then drifts
-      // together into clusters and breaks up (measured on the 25 deg incline at 5 s). There the
+      // together into clusters and breaks up (seen on the 25 deg incline). There the
       // plain gradient keeps the tangential part, which pushes the particle into the pocket
       // between the particles below, and the corrected one the normal part (n: away from the
       // neighbours), which carries the weight with the right pressure.
@@ -268,9 +268,9 @@ Mat<D> velocity_gradient(const Neighborhood<D>& nb, std::size_t i, const KernelR
 // Divergence. Plain: (d/n0) sum (u_j - u_i) . r_ij w / r^2. Corrected: the trace of the
 // corrected velocity gradient, zero for every divergence-free linear field. On rows sheared out
 // of the lattice the plain form reads a simple shear u_x = s y as s times the moment
-// (d/n0) sum x y w / r^2, which swings with the rows' offset: as the PPE's source it made the
-// pressure of the 25 deg granular incline pulsate by 24-31% of its weight, against 6-9% with
-// the corrected form (standard deviations; docs/method.md).
+// (d/n0) sum x y w / r^2, which swings with the rows' offset: as the PPE's source it makes the
+// pressure of a granular incline pulsate several times more than the corrected form does
+// (docs/method.md, Pressure).
 template <int D, typename Keep>
 double divergence(const Neighborhood<D>& nb, std::size_t i, const KernelRadius& kr,
                   const std::vector<Vec<D>>& u, bool corrected, Keep&& keep) {
@@ -287,8 +287,8 @@ double divergence(const Neighborhood<D>& nb, std::size_t i, const KernelRadius& 
   return double(D) / kr.n0 * s;
 }
 
-// |gamma| = sqrt(0.5 gamma:gamma) with gamma_ab = G_ab + G_ba (seed Eq. 2; METHOD.md section
-// 1): simple shear u_x = s y gives |gamma| = s.
+// |gamma| = sqrt(0.5 gamma:gamma) with gamma_ab = G_ab + G_ba (seed Eq. 2; docs/method.md,
+// Rheology): simple shear u_x = s y gives |gamma| = s.
 template <int D>
 double shear_rate(const Mat<D>& G) {
   double gg = 0.0;

@@ -208,10 +208,9 @@ void NeighborList<D>::build(ParticleSet<D>& particles, const Box<D>& box, double
   };
 
   // One search, in blocks_per_thread blocks of equal particle counts a thread, claimed as
-  // claim_blocks says (with one share a thread the first thread's took 3.6% of the samples and
-  // the second's 2.5%, perf 2026-12-17: the walls above the fluid and the spray have short
-  // lists). Each block lists its particles' neighbours into an array of its own, so that the
-  // search runs once and writes where it will be read (no count pass, no copy).
+  // claim_blocks says (the walls above the fluid and the spray have short lists, so equal
+  // counts are not equal work). Each block lists its particles' neighbours into an array of its
+  // own, so that the search runs once and writes where it will be read (no count pass, no copy).
   offsets_.assign(n + 1, 0);
   const int threads = omp_get_max_threads();
   blocks_.resize(static_cast<std::size_t>(threads * blocks_per_thread));
@@ -228,8 +227,7 @@ void NeighborList<D>::build(ParticleSet<D>& particles, const Box<D>& box, double
       // in blocks_, and writing through them would share a cache line between threads. Sized
       // from the block's own count at the last build (its particles' lists are longer or
       // shorter than the mean: bulk, walls, spray) with 10% to spare, the old array freed
-      // first: growth by doubling would hold up to three times the list while it copies (at 1e6
-      // particles, 250 bytes a particle at the peak instead of 120).
+      // first: growth by doubling would hold up to three times the list while it copies.
       IndexBlock mine = std::move(blocks_[ub]);
       const double per_particle = mine.particles > 0 ? static_cast<double>(mine.entries) /
                                                            static_cast<double>(mine.particles)

@@ -25,8 +25,8 @@ struct Box {
   std::array<bool, D> periodic{};
 
   // Displacement from a to b with the minimum-image convention along periodic axes.
-  // Inlined by force: it sits in every neighbour loop, and GCC stopped inlining it into the
-  // corrected pressure gradient when the loops changed shape (4x slower, 2026-12-17).
+  // Inlined by force: it sits in every neighbour loop, where a call costs more than the work
+  // (GCC's heuristics do not always inline it, docs/performance.md).
   [[gnu::always_inline]] Vec<D> displacement(const Vec<D>& a, const Vec<D>& b) const {
     Vec<D> d = b - a;
     for (int k = 0; k < D; ++k) {
@@ -69,10 +69,9 @@ class NeighborList {
     when_disordered,
   };
   static constexpr double disorder_limit = 0.1;
-  // Cells per radius. Cells of radius / 2 with a 5^D stencil search 0.69 (2D) of the candidates
-  // and build the lists 25% faster, but the particles, sorted by cell, then lie in strips half as
-  // thick and the PPE's products lose more than that (dam break 21k, 2 threads, 2026-12-14:
-  // 15.4 s with one cell per radius against 15.9-16.6 s with two).
+  // Cells per radius: one, with a 3^D stencil. Smaller cells search fewer candidates, but the
+  // particles, sorted by cell, then lie in thinner strips and the PPE's products lose more than
+  // the search gains (docs/performance.md).
   static constexpr int reach = 1;
   void build(ParticleSet<D>& particles, const Box<D>& box, double radius, Sort sort);
   void build(ParticleSet<D>& particles, const Box<D>& box, double radius, bool sort = true) {
@@ -85,12 +84,10 @@ class NeighborList {
   std::size_t count(std::size_t i) const { return offsets_[i + 1] - offsets_[i]; }
   std::size_t pairs() const { return offsets_.empty() ? 0 : offsets_.back(); }
   // Block b of `blocks` of the particles: equal shares of the fluid particles' list entries,
-  // which is how the work of a loop over the neighbours divides. Equal particle counts left one
-  // thread waiting on the other (full lists in the bulk and along walls, short ones at the free
-  // surface and in spray, 2026-12-17), and so did equal shares of all particles' entries: the
-  // loops that dominate the step (the PPE's rows, the pressure gradient, the viscous term) work
-  // on the fluid, while the walls above it, whose lists count as much, sit mostly in the last
-  // block. Loops over the neighbours run for_each_in_blocks in a parallel region.
+  // which is how the work of a loop over the neighbours divides: lists are full in the bulk and
+  // along walls, short at the free surface and in spray, and the loops that dominate the step
+  // (the PPE's rows, the pressure gradient, the viscous term) work on the fluid, while the walls
+  // above it sit mostly in the last block. Loops over the neighbours run parallel_for_each.
   auto block(int b, int blocks) const {
     const auto first_of = [&](int k) {
       if (work_.empty()) return std::size_t{0};
@@ -106,11 +103,9 @@ class NeighborList {
   // blocks of every thread (b = blocks_per_thread u + c for thread u's block c). Thread t takes
   // its own blocks first, in order, which hold about the same particles in every loop and in the
   // search (their data stay in its cache), then whatever blocks the other threads have not yet
-  // taken, so that a core that runs slower takes fewer. The two cores of these machines are
-  // shared and their speeds drift apart: with one block a thread the second thread once waited
-  // 18% of its time at the loops' ends (perf, 2026-12-17), and blocks dealt out by
-  // `schedule(dynamic)` moved the particles between the cores' caches (the neighbour search
-  // after them 4-17% slower). Each block is claimed once, by an atomic count per thread.
+  // taken, so that a core that runs slower takes fewer (shared cores drift apart in speed),
+  // without `schedule(dynamic)`'s moving the particles between the cores' caches
+  // (docs/performance.md). Each block is claimed once, by an atomic count per thread.
   static constexpr int blocks_per_thread = 4;
   template <typename F>
   void claim_blocks(F&& f) const {
@@ -133,15 +128,30 @@ class NeighborList {
     }
 #pragma omp barrier  // all blocks done before the counts can be reset by a next call
   }
-  // The neighbour loops, inside a parallel region: visit(i) for every particle, block(b, blocks)
-  // by block through claim_blocks. Each particle's result is its own: the same output however
-  // the blocks fall.
+  // Called by every thread of an OpenMP parallel region: visit(i) for every particle,
+  // block(b, blocks) by block through claim_blocks. Each particle's result is its own: the same
+  // output however the blocks fall.
   template <typename Visit>
   void for_each_in_blocks(Visit&& visit) const {
     const int blocks = omp_get_num_threads() * blocks_per_thread;
     claim_blocks([&](int b) {
       for (const std::size_t i : block(b, blocks)) visit(i);
     });
+  }
+  // The neighbour loops: opens a parallel region (all threads) and runs for_each_in_blocks in it.
+  template <typename Visit>
+  void parallel_for_each(Visit&& visit) const {
+#pragma omp parallel
+    for_each_in_blocks(visit);
+  }
+  // The same, returning the sum of what visit(i, sum) adds to its thread's sum (an integer
+  // count: exact in any order of the threads).
+  template <typename T, typename Visit>
+  T parallel_sum(Visit&& visit) const {
+    T total{};
+#pragma omp parallel reduction(+ : total)
+    for_each_in_blocks([&](std::size_t i) { visit(i, total); });
+    return total;
   }
   double radius() const {
     return radius_;

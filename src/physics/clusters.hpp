@@ -18,8 +18,8 @@ void label_components(int rows, const int* outer, const int* inner, std::vector<
 // found in one pass over the rows. A tree is marked if one of its rows is, or if its root (a row
 // with no lower neighbour) couples to a row of a marked tree; if every tree is marked, so is
 // every component. On the PPE, whose rows are numbered in cell order, nearly every row has a
-// lower neighbour and the bulk is one tree: the test settled all 2,260 steps of `column_5k` and
-// 5,627 of the 5,723 of `dambreak_21k` (2026-12-17). root and open are work arrays.
+// lower neighbour and the bulk is one tree: the test settles nearly every step
+// (docs/performance.md). root and open are work arrays.
 bool every_tree_marked(int rows, const int* outer, const int* inner,
                        const std::vector<char>& marked, std::vector<int>& root,
                        std::vector<int>& open);

@@ -1,4 +1,4 @@
-// Free-surface detection (METHOD.md section 3, step 5).
+// Free-surface detection (docs/method.md, Time step: step 5).
 #pragma once
 #include <vector>
 
@@ -17,9 +17,7 @@ int mark_free_surface(const Neighborhood<D>& nb, const std::vector<std::int32_t>
                       const KernelRadius& kr, double beta, double count_ratio,
                       std::vector<double>& number_density, std::vector<std::int32_t>& surface) {
   const double count_limit = count_ratio * kr.lattice_neighbors;
-  int total = 0;
-#pragma omp parallel reduction(+ : total)
-  nb.list.for_each_in_blocks([&](std::size_t i) {
+  return nb.list.template parallel_sum<int>([&](std::size_t i, int& total) {
     int count = 0;
     number_density[i] = number_density_at(nb, i, kr.re, count);
     const bool flagged =
@@ -27,7 +25,6 @@ int mark_free_surface(const Neighborhood<D>& nb, const std::vector<std::int32_t>
     surface[i] = flagged ? 1 : 0;
     total += flagged ? 1 : 0;
   });
-  return total;
 }
 
 }  // namespace granmps

@@ -5,20 +5,14 @@
 #include <vector>
 
 #include "core/vec.hpp"
+#include "linear/options.hpp"
 #include "mps/operators.hpp"
 
 namespace granmps {
 
 enum class ViscosityScheme { implicit, explicit_ };
 enum class PpeSource { mixed, pnd };
-// auto: Jacobi up to amg_threshold unknowns, BoomerAMG above (chosen by `granmps bench`: Jacobi
-// is faster at 1e4 particles, AMG 1.4x faster at 1e5 and 2.8x at 1e6, with an iteration count
-// that does not grow with N).
-enum class Preconditioner { jacobi, ichol, amg, automatic };
-inline constexpr int amg_threshold = 40000;
 enum class WallFriction { no_slip, coulomb };
-// How the matrices of the linear solves store their entries (linear_system.hpp).
-enum class MatrixPrecision { single, double_ };
 
 // A wall group moves with a prescribed velocity between start and stop times (a lifted gate).
 template <int D>

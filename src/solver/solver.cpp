@@ -5,16 +5,9 @@
 #include <cmath>
 #include <limits>
 
-#include "physics/clusters.hpp"
 #include "physics/free_surface.hpp"
 
 namespace granmps {
-
-namespace {
-double seconds_since(std::chrono::steady_clock::time_point t0) {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-}
-}  // namespace
 
 namespace {
 
@@ -23,13 +16,6 @@ std::string where(const Vec<D>& x) {
   std::string s = "(";
   for (int k = 0; k < D; ++k) s += fmt::format("{}{:.6g}", k ? ", " : "", x[k]);
   return s + ") m";
-}
-
-inline double harmonic_mean(double a, double b) {
-  // Equal viscosities (a Newtonian fluid, a granular layer at its cap) are the common case: their
-  // mean is exact and costs no division.
-  if (a == b) return a;
-  return a + b > 0.0 ? 2.0 * a * b / (a + b) : 0.0;
 }
 
 }  // namespace
@@ -74,7 +60,7 @@ double Solver<D>::stable_dt() const {
 }
 
 // ---------------------------------------------------------------------------------------------
-// One step, METHOD.md section 3.
+// One step, docs/method.md, Time step.
 template <int D>
 void Solver<D>::step() {
   stats_ = StepStats{};
@@ -181,8 +167,7 @@ void Solver<D>::update_rheology() {
   // where the material may slip.
   const auto slips = coulomb_base();
   const auto no_slip_wall = [&](std::size_t j) { return !is_fluid(kind[j]) && !slips(j); };
-#pragma omp parallel
-  neighbors_.for_each_in_blocks([&](std::size_t i) {
+  neighbors_.parallel_for_each([&](std::size_t i) {
     if (!is_fluid(kind[i])) {
       p_plus[i] = std::max(p[i], 0.0);
       shear_rate[i] = eta[i] = I[i] = mu[i] = phi[i] = tau_xy[i] = 0.0;
@@ -204,53 +189,6 @@ void Solver<D>::update_rheology() {
     mu[i] = st.mu;
     phi[i] = st.phi;
     tau_xy[i] = st.eta * (G(0, 1) + G(1, 0));
-  });
-}
-
-// Numbers the particles that are unknowns of a system (row_of_) and sizes its rows: the diagonal
-// and one entry per unknown neighbour within the Laplacian radius.
-template <int D>
-template <typename IsUnknown>
-int Solver<D>::number_rows(const Neighborhood<D>& nb, IsUnknown&& is_unknown, SpdSystem& system) {
-  const std::size_t n = ps_.size();
-  row_of_.assign(n, -1);
-  int rows = 0;
-  for (std::size_t i = 0; i < n; ++i)
-    if (is_unknown(i)) row_of_[i] = rows++;
-  row_sizes_.assign(static_cast<std::size_t>(rows), 0);
-#pragma omp parallel
-  neighbors_.for_each_in_blocks([&](std::size_t i) {
-    if (row_of_[i] < 0) return;
-    int c = 1;
-    nb.for_each(i, k_laplacian_.re, is_unknown,
-                [&](std::size_t, const Vec<D>&, double, double) { ++c; });
-    row_sizes_[static_cast<std::size_t>(row_of_[i])] = c;
-  });
-  system.set_row_sizes(row_sizes_);
-  return rows;
-}
-
-template <int D>
-template <typename Row>
-void Solver<D>::fill_rows(Row&& row) {
-#pragma omp parallel
-  neighbors_.for_each_in_blocks([&](std::size_t i) {
-    const int r = row_of_[i];
-    if (r < 0) return;
-    int* col = system_.columns(r);
-    const RowValues val = system_.values(r);
-    // The neighbours come in ascending order, and so do their rows (numbered in particle
-    // order): the diagonal's slot is left at the first column beyond r.
-    int k = 0, diagonal = -1;
-    const auto add = [&](int c, double v) {
-      if (diagonal < 0 && c > r) diagonal = k++;
-      col[k] = c;
-      val.set(k++, v);
-    };
-    const double d = row(i, r, add);
-    if (diagonal < 0) diagonal = k;
-    col[diagonal] = r;
-    val.set(diagonal, d);
   });
 }
 
@@ -295,109 +233,6 @@ int Solver<D>::group_rows_by_cell(double size) {
 }
 
 template <int D>
-void Solver<D>::predict_velocity() {
-  const Neighborhood<D> nb{neighbors_, ps_.position()};
-  const auto& kind = ps_.kind();
-  const auto slips = coulomb_base();
-  const auto& u = ps_.velocity();
-  const auto& eta = ps_.scalar("eta");
-  const auto& p_plus = ps_.scalar("p_plus");
-  const std::size_t n = ps_.size();
-  const double rho = s_.density;
-  const double coef = 2.0 * D / (k_laplacian_.lambda * k_laplacian_.n0);
-  u_star_.resize(n);  // every particle's is written below
-
-  // Viscosity of the pair (i, j): harmonic mean between particles (Shakibaeinia & Jin 2012). A
-  // wall particle counts twice, with the particle's own viscosity: it carries the mirrored
-  // velocity 2 u_wall - u_i, which puts the no-slip plane on the wall face rather than on the
-  // wall particles half a spacing inside it. Under Coulomb friction the wall pair's viscosity is
-  // capped so that the wall shear stress stays below mu_w p+ (slip rate: the tangential speed
-  // over the distance to the wall particle); the rows within the Laplacian radius of the wall
-  // all have wall pairs, so each pair's cap is mu_w p+ over their lattice sum (wall_pair_sum).
-  const auto pair_viscosity = [&](std::size_t i, std::size_t j, const Vec<D>& rij, double r2) {
-    if (is_fluid(kind[j])) return harmonic_mean(eta[i], eta[j]);
-    if (slips(j)) {
-      Vec<D> du = u[i] - u[j];
-      du -= (dot(du, rij) / r2) * rij;
-      const double slip_rate = 2.0 * norm(du) / std::sqrt(r2);
-      const double cap = s_.wall_friction_coefficient * p_plus[i] / k_laplacian_.wall_pair_sum;
-      return 2.0 * (slip_rate > 0.0 ? std::min(eta[i], cap / slip_rate) : eta[i]);
-    }
-    return 2.0 * eta[i];
-  };
-
-  if (s_.viscosity_scheme == ViscosityScheme::explicit_) {
-#pragma omp parallel
-    neighbors_.for_each_in_blocks([&](std::size_t i) {
-      if (!is_fluid(kind[i])) {
-        u_star_[i] = u[i];
-        return;
-      }
-      Vec<D> lap = Vec<D>::zero();
-      nb.for_each(i, k_laplacian_.re, all_neighbors,
-                  [&](std::size_t j, const Vec<D>& rij, double r2, double w) {
-                    lap += (pair_viscosity(i, j, rij, r2) * w) * (u[j] - u[i]);
-                  });
-      u_star_[i] = u[i] + dt_ * ((coef / rho) * lap + s_.gravity);
-    });
-    return;
-  }
-
-  // Implicit: (rho/dt) u* - div(eta grad u*) = (rho/dt) u^n + rho g, one SPD solve per component,
-  // wall velocities as Dirichlet values.
-  const int rows = number_rows(
-      nb, [&](std::size_t i) { return is_fluid(kind[i]); }, system_);
-  // The D right-hand sides and solutions interleaved (component a of row r at r D + a): one CG
-  // solves them together, reading the shared matrix once per product for all components.
-  b_visc_.resize(static_cast<std::size_t>(rows) * D);
-  x_visc_.resize(static_cast<std::size_t>(rows) * D);
-  fill_rows([&](std::size_t i, int r, const auto& add) {
-    double diag = rho / dt_;
-    Vec<D> rhs = (rho / dt_) * u[i] + rho * s_.gravity;
-    nb.for_each(i, k_laplacian_.re, all_neighbors,
-                [&](std::size_t j, const Vec<D>& rij, double r2, double w) {
-                  const double a = coef * pair_viscosity(i, j, rij, r2) * w;
-                  diag += a;
-                  if (row_of_[j] >= 0)
-                    add(row_of_[j], -a);
-                  else
-                    rhs += a * u[j];
-                });
-    for (int a = 0; a < D; ++a) {
-      b_visc_[static_cast<std::size_t>(r) * D + a] = rhs[a];
-      x_visc_[static_cast<std::size_t>(r) * D + a] = u[i][a];  // warm start: u^n
-    }
-    return diag;
-  });
-  check_finite_system(system_, b_visc_.data(), D, "viscosity solve");
-  // A viscosity that depends on the flow changes the matrix every step, and the prediction
-  // iterates; a constant one (water) mostly starts converged from u^n.
-  deflate_by_cells(s_.viscosity_deflation_cell, rheology_->depends_on_flow()
-                                                    ? SpdSystem::CoarseBuild::beside_check
-                                                    : SpdSystem::CoarseBuild::when_needed);
-  system_.prepare(s_.viscosity_preconditioner);
-  const auto st = system_.solve_prepared_interleaved<D>(b_visc_, x_visc_, s_.viscosity_tolerance,
-                                                        s_.viscosity_max_iterations);
-  for (int a = 0; a < D; ++a) {
-    stats_.viscosity_iterations += st[a].iterations;
-    if (!st[a].converged)
-      throw StepFailure(fmt::format(
-          "viscosity solve (component {}) did not converge at t = {:.6g} s: {} iterations, "
-          "relative residual {:.3g} (tolerance {:.3g})",
-          a, time_, st[a].iterations, st[a].residual, s_.viscosity_tolerance));
-  }
-#pragma omp parallel for schedule(static)
-  for (std::size_t i = 0; i < n; ++i) {
-    const int r = row_of_[i];
-    if (r < 0) {
-      u_star_[i] = u[i];
-      continue;
-    }
-    for (int a = 0; a < D; ++a) u_star_[i][a] = x_visc_[static_cast<std::size_t>(r) * D + a];
-  }
-}
-
-template <int D>
 void Solver<D>::advect_predicted() {
   auto& x = ps_.position();
   const auto& kind = ps_.kind();
@@ -423,9 +258,7 @@ void Solver<D>::collide() {
   scratch_.resize(n);
 #pragma omp parallel for schedule(static)
   for (std::size_t i = 0; i < n; ++i) scratch_[i] = u_star_[i];
-  int hits = 0;
-#pragma omp parallel reduction(+ : hits)
-  neighbors_.for_each_in_blocks([&](std::size_t i) {
+  const int hits = neighbors_.template parallel_sum<int>([&](std::size_t i, int& count) {
     if (!is_fluid(kind[i])) return;
     Vec<D> du = Vec<D>::zero();
     nb.for_each(i, s_.collision_distance * s_.spacing, all_neighbors,
@@ -434,7 +267,7 @@ void Solver<D>::collide() {
                   if (approach <= 0.0) return;
                   const double share = is_fluid(kind[j]) ? 0.5 : 1.0;
                   du -= (share * (1.0 + e) * approach / std::sqrt(r2)) * rij;
-                  ++hits;
+                  ++count;
                 });
     u_star_[i] = scratch_[i] + du;
   });
@@ -456,165 +289,6 @@ void Solver<D>::detect_free_surface() {
 }
 
 template <int D>
-void Solver<D>::solve_pressure() {
-  const auto assembly_start = std::chrono::steady_clock::now();
-  const Neighborhood<D> nb{neighbors_, ps_.position()};
-  const auto& kind = ps_.kind();
-  auto& p = ps_.pressure();
-  auto& surface = ps_.integer("free_surface");
-  const auto& nd = ps_.scalar("number_density");
-  const std::size_t n = ps_.size();
-  const double rho = s_.density, dt = dt_;
-  const double coef = 2.0 * D / (k_laplacian_.lambda * k_laplacian_.n0);
-
-  // Unknowns: fluid particles and the wall particles that a fluid particle sees, unless on the
-  // surface (p = 0). Dummy and idle wall particles are left out: a zero-flux (Neumann) boundary.
-  const auto fluid = [&](std::size_t j) { return is_fluid(kind[j]); };
-  std::vector<int>& in_system =
-      unknown_state_;  // reused: 1 unknown, 0 Dirichlet (p = 0), -1 left out
-  in_system.assign(n, -1);
-#pragma omp parallel for schedule(static)
-  for (std::size_t i = 0; i < n; ++i) {
-    if (is_dummy(kind[i])) continue;
-    if (is_wall(kind[i])) {
-      int c = 0;
-      nb.for_each(i, k_laplacian_.re, fluid,
-                  [&](std::size_t, const Vec<D>&, double, double) { ++c; });
-      if (c == 0) continue;
-    }
-    in_system[i] = surface[i] ? 0 : 1;
-  }
-
-  // The divergence sees boundary particles moving at u_wall + dt g: gravity's push into a wall is
-  // balanced by the hydrostatic extrapolation below, and only the flow's own motion relative to
-  // the wall drives the pressure there. A fluid at rest is then an exact discrete equilibrium.
-  u_div_.resize(n);
-#pragma omp parallel for schedule(static)
-  for (std::size_t i = 0; i < n; ++i)
-    u_div_[i] = is_fluid(kind[i]) ? u_star_[i] : u_star_[i] + dt * s_.gravity;
-
-  // Rows of the unknowns, with a flag on the rows that touch a Dirichlet (surface) particle.
-  const auto assemble = [&] {
-    const int rows = number_rows(
-        nb, [&](std::size_t i) { return in_system[i] == 1; }, system_);
-    rhs_.resize(rows);
-    source_.resize(rows);
-    grounded_.assign(static_cast<std::size_t>(rows), 0);
-    sol_.resize(rows);
-    const double n0 = k_density_.n0;
-    fill_rows([&](std::size_t i, int r, const auto& add) {
-      // -<lap p> + (alpha rho/dt^2) p = -source: symmetric positive definite.
-      double diag = s_.source == PpeSource::mixed ? s_.compressibility * rho / (dt * dt) : 0.0;
-      // Neighbours outside the system (dummy and idle wall particles) take the hydrostatic
-      // extrapolation p_i + rho g . r_ij: the wall condition dp/dn = rho g . n, for walls at
-      // rest. The rest of the wall condition, rho/dt (u - u_wall) . n, comes from the divergence
-      // below.
-      double boundary = 0.0;
-      nb.for_each(i, k_laplacian_.re, all_neighbors,
-                  [&](std::size_t j, const Vec<D>& rij, double, double w) {
-                    if (in_system[j] < 0) {
-                      boundary += coef * w * rho * dot(s_.gravity, rij);
-                      return;
-                    }
-                    diag += coef * w;
-                    if (in_system[j] == 1) {
-                      add(row_of_[j], -coef * w);
-                    } else {
-                      grounded_[static_cast<std::size_t>(r)] = 1;
-                    }
-                  });
-      const double compression = (nd[i] - n0) / n0;
-      double source;
-      if (s_.source == PpeSource::mixed) {
-        const double div =
-            divergence(nb, i, k_gradient_, u_div_, s_.corrected_divergence, all_neighbors);
-        source = rho / dt * div - s_.gamma_s * rho / (dt * dt) * compression;
-      } else {
-        source = -s_.pnd_relaxation * rho / (dt * dt) * compression;
-      }
-      // The compressibility acts on the change of pressure over the step, (alpha rho/dt^2)
-      // (p - p^n), so that it damps the solve without pulling a steady pressure towards zero.
-      source_[r] = source;
-      rhs_[r] = boundary - source +
-                (s_.source == PpeSource::mixed ? s_.compressibility * rho / (dt * dt) * p[i] : 0.0);
-      sol_[r] = p[i];  // warm start from the last pressure
-      return diag;
-    });
-  };
-
-  // A cluster of unknowns that touches no surface particle has a singular matrix: find each (the
-  // connected components of the matrix's graph) and pin its particle of lowest number density
-  // (the first such row) to p = 0, then assemble again (rare: a closed pocket of material).
-  const auto pin_ungrounded_clusters = [&] {
-    const int rows = system_.rows();
-    // Most steps: every cluster is shown to touch the surface at a fraction of the labelling's
-    // cost.
-    if (every_tree_marked(rows, system_.outer(), system_.inner(), grounded_, cluster_work_,
-                          cluster_of_row_))
-      return false;
-    std::vector<int>& cluster = cluster_of_row_;
-    label_components(rows, system_.outer(), system_.inner(), cluster, cluster_work_);
-    // Per cluster, at its lowest row: grounded, not seen yet, or the particle to pin so far.
-    constexpr int grounded = -2, unseen = -1;
-    std::vector<int>& pin = cluster_work_;  // label_components is done with it
-    for (int r = 0; r < rows; ++r) pin[static_cast<std::size_t>(r)] = unseen;
-    for (int r = 0; r < rows; ++r)
-      if (grounded_[static_cast<std::size_t>(r)])
-        pin[static_cast<std::size_t>(cluster[r])] = grounded;
-    int pinned = 0;
-    for (std::size_t i = 0; i < n; ++i) {  // rows are numbered in particle order
-      const int r = row_of_[i];
-      if (r < 0) continue;
-      int& p_i = pin[static_cast<std::size_t>(cluster[static_cast<std::size_t>(r)])];
-      if (p_i == grounded) continue;
-      if (p_i == unseen) ++pinned;
-      if (p_i == unseen || nd[i] < nd[static_cast<std::size_t>(p_i)]) p_i = static_cast<int>(i);
-    }
-    if (pinned == 0) return false;
-    for (int r = 0; r < rows; ++r) {
-      const int i = pin[static_cast<std::size_t>(r)];
-      if (cluster[static_cast<std::size_t>(r)] != r || i < 0) continue;
-      in_system[static_cast<std::size_t>(i)] = 0;
-      surface[static_cast<std::size_t>(i)] = 1;
-    }
-    stats_.pinned_clusters += pinned;
-    return true;
-  };
-  assemble();
-  if (pin_ungrounded_clusters()) assemble();
-  check_finite_system(system_, rhs_.data(), 1, "pressure Poisson solve");
-  deflate_by_cells(s_.ppe_deflation_cell, SpdSystem::CoarseBuild::beside_check);  // new source
-  stats_.phase_seconds[phase_ppe_assembly] += seconds_since(assembly_start);
-  // The tolerance is tied to the source: the solve stops when its residual is ppe_tolerance of
-  // the source's norm, i.e. when all but that share of the divergence and compression that the
-  // prediction made has been removed. (Relative to |b| instead, the criterion would tighten or
-  // loosen with the hydrostatic boundary terms and the compressibility term, which grow with
-  // depth and pressure but say nothing about the flow.) A floor of 1e-12 |b| keeps a source of
-  // zero, a fluid at rest, solvable.
-  const double b_norm = rhs_.norm(), source_norm = source_.norm();
-  const double tolerance =
-      b_norm > 0.0 ? std::max(s_.ppe_tolerance * source_norm / b_norm, 1e-12) : 1.0;
-  SolveStats st;
-  timed(phase_ppe_solve, [&] {
-    st = system_.solve(rhs_, sol_, tolerance, s_.ppe_max_iterations, s_.preconditioner);
-  });
-  stats_.ppe_iterations = st.iterations;
-  stats_.ppe_residual = source_norm > 0.0 ? st.residual * b_norm / source_norm : st.residual;
-  if (!st.converged)
-    throw StepFailure(fmt::format(
-        "pressure Poisson solve did not converge at t = {:.6g} s: {} iterations, residual "
-        "{:.3g} of the source (tolerance {:.3g}), {} unknowns",
-        time_, st.iterations, stats_.ppe_residual, s_.ppe_tolerance, system_.rows()));
-#pragma omp parallel for schedule(static)
-  for (std::size_t i = 0; i < n; ++i) {
-    const int r = row_of_[i];
-    double pi = r >= 0 ? sol_[r] : 0.0;
-    if (s_.clamp_negative_pressure) pi = std::max(pi, 0.0);
-    p[i] = pi;
-  }
-}
-
-template <int D>
 void Solver<D>::correct() {
   const Neighborhood<D> nb{neighbors_, ps_.position()};
   const auto& kind = ps_.kind();
@@ -625,8 +299,7 @@ void Solver<D>::correct() {
   const auto pressure_carrier = this->pressure_carrier();
   pmin_.resize(n);
   if (s_.gradient_form != GradientForm::corrected) {  // corrected: its own residual minimum
-#pragma omp parallel
-    neighbors_.for_each_in_blocks([&](std::size_t i) {
+    neighbors_.parallel_for_each([&](std::size_t i) {
       pmin_[i] = is_dummy(kind[i])
                      ? 0.0
                      : neighborhood_minimum(nb, i, k_gradient_.re, p, pressure_carrier);
@@ -634,8 +307,7 @@ void Solver<D>::correct() {
   }
   // Gradients first (at r*), then the moves, so that no particle sees a neighbour already moved.
   scratch_.resize(n);
-#pragma omp parallel
-  neighbors_.for_each_in_blocks([&](std::size_t i) {
+  neighbors_.parallel_for_each([&](std::size_t i) {
     if (!is_fluid(kind[i])) return;
     const Vec<D> g =
         pressure_gradient(nb, i, k_gradient_, p, pmin_, s_.gradient_form, pressure_carrier);
@@ -676,7 +348,7 @@ void Solver<D>::shift() {
                 });
     // Next to the free surface the missing neighbours above would push the particle out along
     // the surface normal every step (Lind et al. 2012): only the tangential part is kept there.
-    // Measured: with the normal part the 20 deg layer 30 deep kept jittering at 0.024-0.047 m/s.
+    // With the normal part a layer on an incline keeps jittering (docs/method.md, Known limits).
     const double t2 = norm2(towards);
     if (near_surface && t2 > 0.0) d -= (dot(d, towards) / t2) * towards;
     d *= scale;

@@ -1,5 +1,7 @@
-// The time loop of METHOD.md section 3: a semi-implicit projection step for a Newtonian or a
-// granular (mu(I)) material with walls and a free surface.
+// The time loop of docs/method.md, Time step: a semi-implicit projection step for a Newtonian or
+// a granular (mu(I)) material with walls and a free surface. The step and its smaller phases are
+// in solver.cpp, the viscous prediction in viscosity.cpp, the pressure Poisson equation in
+// pressure.cpp.
 #pragma once
 #include <array>
 #include <chrono>
@@ -9,10 +11,10 @@
 #include <vector>
 
 #include "core/particles.hpp"
+#include "linear/linear_system.hpp"
 #include "mps/kernel.hpp"
 #include "mps/operators.hpp"
 #include "neighbors/neighbor_list.hpp"
-#include "physics/linear_system.hpp"
 #include "physics/rheology.hpp"
 #include "solver/settings.hpp"
 
@@ -87,11 +89,21 @@ class Solver {
  private:
   void build_neighbors();
   void update_rheology();
-  void predict_velocity();
+  void predict_velocity();  // u*: predict_explicit or predict_implicit (viscosity.cpp)
+  void predict_explicit();
+  void predict_implicit();  // one SPD solve for the D components
   void advect_predicted();
   void collide();
   void detect_free_surface();
+  // The pressure Poisson equation (pressure.cpp), in its steps: which particles are unknowns
+  // (unknown_state_, and the divergence's velocities u_div_), the rows, a second assembly where
+  // a cluster of unknowns touches no surface (pin_ungrounded_clusters: whether it pinned one),
+  // and the solve, which writes the pressure.
   void solve_pressure();
+  void select_ppe_unknowns();
+  void assemble_ppe();
+  bool pin_ungrounded_clusters();
+  void solve_ppe();
   void correct();
   void move_walls();
   void shift();

@@ -1,0 +1,47 @@
+// hypre's BoomerAMG as the preconditioner of hypre's PCG (internal to src/linear/; the
+// automatic choice of SpdSystem::prepare takes it above amg_threshold unknowns).
+#pragma once
+#include <HYPRE.h>
+#include <HYPRE_krylov.h>
+#include <HYPRE_parcsr_ls.h>
+
+#include <Eigen/Core>
+#include <vector>
+
+#include "linear/cg.hpp"
+#include "linear/csr.hpp"
+
+namespace granmps {
+
+// Conjugate gradients preconditioned by one BoomerAMG V-cycle (HMIS coarsening, extended+i
+// interpolation, symmetric hybrid Gauss-Seidel smoothing: hypre's recommended set for 2D and 3D
+// Poisson-like problems; strength threshold 0.5 rather than 0.25, as the MPS stencil of about 29
+// neighbours is dense, docs/performance.md).
+// The hierarchy is built once per matrix (prepare) and reused for every right-hand side, as the
+// viscous prediction solves one system per velocity component.
+class AmgSolver {
+ public:
+  AmgSolver();
+  ~AmgSolver();
+  AmgSolver(const AmgSolver&) = delete;
+  AmgSolver& operator=(const AmgSolver&) = delete;
+
+  // Builds the hierarchy for A (the values widened to double: hypre takes double).
+  template <typename T>
+  void setup(const CsrMatrix<T>& A);
+  // Solves A x = b from x to the relative tolerance (|r| / |b|).
+  SolveStats solve(const Eigen::VectorXd& b, Eigen::VectorXd& x, double tolerance, int max_iter);
+
+ private:
+  void release();
+
+  int n_ = 0;
+  std::vector<int> rows_;
+  HYPRE_IJMatrix A_ = nullptr;
+  HYPRE_ParCSRMatrix parA_ = nullptr;
+  HYPRE_IJVector b_ = nullptr, x_ = nullptr;
+  HYPRE_ParVector parb_ = nullptr, parx_ = nullptr;
+  HYPRE_Solver pcg_ = nullptr, amg_ = nullptr;
+};
+
+}  // namespace granmps

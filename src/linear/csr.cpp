@@ -1,0 +1,58 @@
+#include "linear/csr.hpp"
+
+#include <cmath>
+#include <limits>
+#include <type_traits>
+
+namespace granmps {
+
+void CsrRows::set_row_sizes(const std::vector<int>& sizes) {
+  if (precision_ != stored_) {  // the matrix of the other precision is freed
+    As_ = CsrMatrix<float>();
+    Ad_ = CsrMatrix<double>();
+    stored_ = precision_;
+  }
+  const int n = static_cast<int>(sizes.size());
+  long nnz = 0;
+  for (int s : sizes) nnz += s;
+  // The entries are refilled by the caller, so a matrix that must grow is freed before the new
+  // one is allocated (Eigen's growth copies, holding both), with 5% to spare so that the slow
+  // growth of the neighbour counts does not reallocate each step.
+  const auto allocate = [&](auto& A) {
+    if (nnz > A.data().allocatedSize()) {
+      A = std::remove_reference_t<decltype(A)>();
+      A.resize(n, n);
+      A.reserve(nnz + nnz / 20);
+    } else {
+      A.resize(n, n);
+    }
+    A.makeCompressed();
+    A.resizeNonZeros(nnz);
+  };
+  if (single())
+    allocate(As_);
+  else
+    allocate(Ad_);
+  int* out = outer();
+  out[0] = 0;
+  for (int r = 0; r < n; ++r) out[r + 1] = out[r] + sizes[static_cast<std::size_t>(r)];
+}
+
+bool CsrRows::finite(int r) const {
+  return with_matrix([&](const auto& A) {
+    const auto* val = A.valuePtr();
+    const int k0 = r < 0 ? 0 : outer()[r], k1 = r < 0 ? outer()[rows()] : outer()[r + 1];
+    // |v| <= max is false for an infinity and for a NaN; without a branch the loop vectorises.
+    using T = std::decay_t<decltype(*val)>;
+    int ok = 1;
+#pragma omp parallel for schedule(static) reduction(& : ok) if (r < 0)
+    for (int k = k0; k < k1; ++k) ok &= std::abs(val[k]) <= std::numeric_limits<T>::max();
+    return ok != 0;
+  });
+}
+
+CsrMatrix<double> CsrRows::matrix_in_double() const {
+  return with_matrix([](const auto& A) { return CsrMatrix<double>(A.template cast<double>()); });
+}
+
+}  // namespace granmps
