@@ -317,6 +317,30 @@ TEST(NeighborList, BlocksCoverEveryParticleWithEqualSharesOfTheFluid) {
   EXPECT_TRUE(empty.block(0, 2).empty());
 }
 
+// The loops that open their own parallel region (parallel_for_each, parallel_sum): every particle
+// visited exactly once, on any thread count, and the per-thread sums added up.
+TEST(NeighborList, ParallelLoopsVisitEveryParticleOnce) {
+  std::mt19937 rng(7u);
+  Box<2> box;
+  box.hi = Vec<2>{{1.0, 0.5}};
+  ParticleSet<2> ps;
+  fill_random(ps, box, 1500, 0.0, 0.0, rng);
+  NeighborList<2> list;
+  list.build(ps, box, 0.04);
+  const int saved = omp_get_max_threads();
+  for (const int threads : {1, 2, 3}) {
+    omp_set_num_threads(threads);
+    std::vector<int> visits(list.size(), 0);
+    list.parallel_for_each([&](std::size_t i) { ++visits[i]; });
+    EXPECT_EQ(std::count(visits.begin(), visits.end(), 1), static_cast<long>(list.size()))
+        << threads << " threads";
+    const auto entries = list.parallel_sum<std::size_t>(
+        [&](std::size_t i, std::size_t& sum) { sum += list.count(i); });
+    EXPECT_EQ(entries, list.pairs()) << threads << " threads";
+  }
+  omp_set_num_threads(saved);
+}
+
 TEST(NeighborList, InvalidInputsThrow) {
   ParticleSet<2> ps;
   ps.add(Vec<2>{{0.5, 0.5}}, Kind::fluid);

@@ -12,6 +12,8 @@
 
 #include "core/particles.hpp"
 #include "core/vec.hpp"
+#include "linear/coarse_space.hpp"
+#include "linear/deflation.hpp"
 #include "linear/linear_system.hpp"
 #include "mps/kernel.hpp"
 #include "neighbors/neighbor_list.hpp"
@@ -433,6 +435,49 @@ TEST_P(Ppe, DeflationBuiltBesideTheCheckGivesTheSameIterates) {
               std::vector<int>(iterations.begin(), iterations.begin() + 3));
     EXPECT_GT(iterations[0], 0);
   }
+}
+
+// The life cycle of a deflated solve (linear/deflation.hpp): off hands the CG no coarse space
+// and no residual; pending computes the start's residual b - A x into the CG's r (the first
+// entries of work) and builds the coarse space only where the start must iterate; built hands
+// the coarse space on at once.
+TEST_P(Ppe, PreparedDeflationGoesFromPendingToBuiltWhenTheSolveMustIterate) {
+  Assembled a;
+  constexpr int n = 20;
+  assemble(a, n, GetParam(), 1e-3, 21u);
+  const Groups groups = lattice_groups(a, n, 5);
+  const CsrMatrix<double> A = a.system.matrix_in_double();
+  const int rows = static_cast<int>(A.rows());
+  std::vector<double> work;
+  const Eigen::VectorXd x0 = random_rhs(rows, 13u);
+  const Eigen::VectorXd b0 = A * x0;  // x0 meets any tolerance above round-off
+
+  PreparedDeflation off;
+  EXPECT_EQ(off.state(), PreparedDeflation::State::off);
+  CgStart start = off.start<1>(A, b0.data(), x0.data(), 1e-8, work);
+  EXPECT_EQ(start.coarse, nullptr);
+  EXPECT_FALSE(start.residual_given);
+
+  CoarseSpace space;
+  space.group = groups.of_row;
+  PreparedDeflation d = space.prepare(CoarseRequest{groups.count, 9, CoarseBuild::when_needed});
+  EXPECT_EQ(d.state(), PreparedDeflation::State::pending);
+  start = d.start<1>(A, b0.data(), x0.data(), 1e-8, work);  // converged: nothing to build
+  EXPECT_EQ(start.coarse, nullptr);
+  EXPECT_TRUE(start.residual_given);
+  EXPECT_EQ(d.state(), PreparedDeflation::State::pending);
+
+  const Eigen::VectorXd zero = Eigen::VectorXd::Zero(rows);
+  start = d.start<1>(A, b0.data(), zero.data(), 1e-8, work);  // must iterate: built
+  EXPECT_EQ(start.coarse, &space);
+  EXPECT_TRUE(start.residual_given);
+  EXPECT_EQ(d.state(), PreparedDeflation::State::built);
+  ASSERT_GE(work.size(), static_cast<std::size_t>(rows));
+  for (int i = 0; i < rows; ++i) ASSERT_EQ(work[static_cast<std::size_t>(i)], b0[i]);  // b - A 0
+
+  start = d.start<1>(A, b0.data(), zero.data(), 1e-8, work);
+  EXPECT_EQ(start.coarse, &space);
+  EXPECT_FALSE(start.residual_given);
 }
 
 INSTANTIATE_TEST_SUITE_P(LatticeAndJittered, Ppe, ::testing::Values(0.0, 0.2));

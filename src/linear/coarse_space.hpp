@@ -91,6 +91,8 @@ struct CoarseSpace {
   void assemble(const CsrMatrix<T>& A);
   // E's factor, from E's ordering and symbolic factor where its pattern has not changed. Serial.
   void factorize();
+  // E from the threads' partial sums that assemble() left in their slots.
+  void gather_e();
 
   // y = E^-1 s for K interleaved columns; t is a work vector of the same size.
   template <int K>

@@ -83,7 +83,12 @@ void CoarseSpace::assemble(const CsrMatrix<T>& A) {
         "narrower than the coupling radius)");
   for (int r = 0; r < n; ++r) az_outer[static_cast<std::size_t>(r) + 1] += az_outer[r];
   for (auto& p : parts) p.base = az_outer[static_cast<std::size_t>(p.first_row)];
-  // E: the threads' slots added in thread order into thread 0's, then each column sorted.
+  gather_e();
+}
+
+void CoarseSpace::gather_e() {
+  const auto slot_len = static_cast<std::size_t>(groups) * static_cast<std::size_t>(slots);
+  // The threads' slots added in thread order into thread 0's, then each column sorted.
   ThreadPart& e0 = parts[0];
   for (std::size_t t = 1; t < parts.size(); ++t) {
     if (parts[t].first_row >= parts[t].end_row) continue;  // did not run, or had no rows

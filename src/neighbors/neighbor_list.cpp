@@ -101,6 +101,44 @@ void NeighborList<D>::build(ParticleSet<D>& particles, const Box<D>& box, double
   if (!(radius > 0.0)) throw std::invalid_argument("neighbour radius must be positive");
   radius_ = radius;
   box_ = box;
+  sort_by_cell(particles, size_cells(), sort);
+  const std::size_t n = particles.size();
+  const auto& x = particles.position();
+  const double r2 = radius * radius;
+  const bool any_periodic =
+      std::find(box.periodic.begin(), box.periodic.end(), true) != box.periodic.end();
+  // One search, in blocks_per_thread blocks of equal particle counts a thread, claimed as
+  // claim_blocks says (the walls above the fluid and the spray have short lists, so equal
+  // counts are not equal work). Each block lists its particles' neighbours into an array of its
+  // own, so that the search runs once and writes where it will be read (no count pass, no copy).
+  offsets_.assign(n + 1, 0);
+  const int threads = omp_get_max_threads();
+  blocks_.resize(static_cast<std::size_t>(threads * blocks_per_thread));
+  row_begin_.resize(n);
+  std::size_t used_blocks = 0;
+#pragma omp parallel num_threads(threads)
+  {
+    const auto nblocks = static_cast<std::size_t>(omp_get_num_threads() * blocks_per_thread);
+    if (omp_get_thread_num() == 0) used_blocks = nblocks;
+    claim_blocks(
+        [&](int b) { list_block(static_cast<std::size_t>(b), nblocks, x, r2, any_periodic); });
+  }
+  // A team smaller than asked for: the unused blocks hold nothing.
+  for (std::size_t b = used_blocks; b < blocks_.size(); ++b) blocks_[b] = IndexBlock{};
+  const auto& kind = particles.kind();
+  work_.resize(n + 1);
+  work_[0] = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    work_[i + 1] = work_[i] + (is_fluid(kind[i]) ? offsets_[i + 1] : 0);
+    offsets_[i + 1] += offsets_[i];
+  }
+  mean_count_ = n > 0 ? static_cast<double>(offsets_[n]) / static_cast<double>(n) : 0.0;
+}
+
+template <int D>
+std::size_t NeighborList<D>::size_cells() {
+  const Box<D>& box = box_;
+  const double radius = radius_;
   std::size_t ncells = 1;
   for (int k = 0; k < D; ++k) {
     const double L = box.hi[k] - box.lo[k];
@@ -112,7 +150,11 @@ void NeighborList<D>::build(ParticleSet<D>& particles, const Box<D>& box, double
     cell_size_[k] = L / ncell_[k];
     ncells *= static_cast<std::size_t>(ncell_[k]);
   }
+  return ncells;
+}
 
+template <int D>
+void NeighborList<D>::sort_by_cell(ParticleSet<D>& particles, std::size_t ncells, Sort sort) {
   const std::size_t n = particles.size();
   auto& x = particles.position();
   cell_of_particle_.resize(n);
@@ -145,150 +187,125 @@ void NeighborList<D>::build(ParticleSet<D>& particles, const Box<D>& box, double
     cell_of_particle_.swap(sorted);
     for (std::size_t i = 0; i < n; ++i) order_[i] = static_cast<std::uint32_t>(i);
   }
-  std::array<const double*, D> xs;
-  for (int k = 0; k < D; ++k) {
-    sorted_x_[k].resize(n);
-    xs[k] = sorted_x_[k].data();
-  }
+  for (int k = 0; k < D; ++k) sorted_x_[k].resize(n);
 #pragma omp parallel for schedule(static)
   for (std::size_t q = 0; q < n; ++q)
     for (int k = 0; k < D; ++k) sorted_x_[k][q] = x[order_[q]][k];
+}
 
-  // The (2 reach + 1)^D cells around i's cell, with wrap-around on periodic axes. Along axis 0
-  // the cells of a stencil row are consecutive, and after a sort by cell so are their particles:
-  // each row is one range of cells (two where a periodic seam cuts it), in ascending order.
-  const double r2 = radius * radius;
-  const bool any_periodic =
-      std::find(box.periodic.begin(), box.periodic.end(), true) != box.periodic.end();
-  auto for_each_candidate_run = [&](std::size_t i, auto&& run) {
-    std::size_t ci = cell_of_particle_[i];
-    std::array<int, D> idx{};
-    for (int k = 0; k < D; ++k) {
-      idx[k] = static_cast<int>(ci % static_cast<std::size_t>(ncell_[k]));
-      ci /= static_cast<std::size_t>(ncell_[k]);
-    }
-    const int nx = ncell_[0], lo = idx[0] - reach, hi = idx[0] + reach;
-    std::array<std::array<int, 2>, 2> runs{};
-    int nruns = 0;
-    if (!box.periodic[0]) {
-      runs[nruns++] = {std::max(lo, 0), std::min(hi, nx - 1)};
-    } else if (lo < 0) {
-      runs[nruns++] = {0, hi};
-      runs[nruns++] = {lo + nx, nx - 1};
-    } else if (hi >= nx) {
-      runs[nruns++] = {0, hi - nx};
-      runs[nruns++] = {lo, nx - 1};
-    } else {
-      runs[nruns++] = {lo, hi};
-    }
-    constexpr int width = 2 * reach + 1;
-    constexpr int nrows = D == 2 ? width : width * width;
-    for (int s = 0; s < nrows; ++s) {
-      int t = s;
-      std::size_t row = 0, stride = static_cast<std::size_t>(nx);
-      bool inside = true;
-      for (int k = 1; k < D; ++k) {
-        int j = idx[k] + (t % width) - reach;
-        t /= width;
-        if (j < 0 || j >= ncell_[k]) {
-          if (!box.periodic[k]) {
-            inside = false;
-            break;
-          }
-          j = (j + ncell_[k]) % ncell_[k];
+// The (2 reach + 1)^D cells around i's cell, with wrap-around on periodic axes. Along axis 0
+// the cells of a stencil row are consecutive, and after a sort by cell so are their particles:
+// each row is one range of cells (two where a periodic seam cuts it), in ascending order.
+template <int D>
+template <typename Run>
+void NeighborList<D>::for_each_candidate_run(std::size_t i, Run&& run) const {
+  std::size_t ci = cell_of_particle_[i];
+  std::array<int, D> idx{};
+  for (int k = 0; k < D; ++k) {
+    idx[k] = static_cast<int>(ci % static_cast<std::size_t>(ncell_[k]));
+    ci /= static_cast<std::size_t>(ncell_[k]);
+  }
+  const int nx = ncell_[0], lo = idx[0] - reach, hi = idx[0] + reach;
+  std::array<std::array<int, 2>, 2> runs{};
+  int nruns = 0;
+  if (!box_.periodic[0]) {
+    runs[nruns++] = {std::max(lo, 0), std::min(hi, nx - 1)};
+  } else if (lo < 0) {
+    runs[nruns++] = {0, hi};
+    runs[nruns++] = {lo + nx, nx - 1};
+  } else if (hi >= nx) {
+    runs[nruns++] = {0, hi - nx};
+    runs[nruns++] = {lo, nx - 1};
+  } else {
+    runs[nruns++] = {lo, hi};
+  }
+  constexpr int width = 2 * reach + 1;
+  constexpr int nrows = D == 2 ? width : width * width;
+  for (int s = 0; s < nrows; ++s) {
+    int t = s;
+    std::size_t row = 0, stride = static_cast<std::size_t>(nx);
+    bool inside = true;
+    for (int k = 1; k < D; ++k) {
+      int j = idx[k] + (t % width) - reach;
+      t /= width;
+      if (j < 0 || j >= ncell_[k]) {
+        if (!box_.periodic[k]) {
+          inside = false;
+          break;
         }
-        row += static_cast<std::size_t>(j) * stride;
-        stride *= static_cast<std::size_t>(ncell_[k]);
+        j = (j + ncell_[k]) % ncell_[k];
       }
-      if (!inside) continue;
-      for (int r = 0; r < nruns; ++r)
-        run(cell_start_[row + static_cast<std::size_t>(runs[r][0])],
-            cell_start_[row + static_cast<std::size_t>(runs[r][1]) + 1]);
+      row += static_cast<std::size_t>(j) * stride;
+      stride *= static_cast<std::size_t>(ncell_[k]);
     }
-  };
+    if (!inside) continue;
+    for (int r = 0; r < nruns; ++r)
+      run(cell_start_[row + static_cast<std::size_t>(runs[r][0])],
+          cell_start_[row + static_cast<std::size_t>(runs[r][1]) + 1]);
+  }
+}
 
-  // One search, in blocks_per_thread blocks of equal particle counts a thread, claimed as
-  // claim_blocks says (the walls above the fluid and the spray have short lists, so equal
-  // counts are not equal work). Each block lists its particles' neighbours into an array of its
-  // own, so that the search runs once and writes where it will be read (no count pass, no copy).
-  offsets_.assign(n + 1, 0);
-  const int threads = omp_get_max_threads();
-  blocks_.resize(static_cast<std::size_t>(threads * blocks_per_thread));
-  row_begin_.resize(n);
-  std::size_t used_blocks = 0;
-#pragma omp parallel num_threads(threads)
-  {
-    const auto nblocks = static_cast<std::size_t>(omp_get_num_threads() * blocks_per_thread);
-    if (omp_get_thread_num() == 0) used_blocks = nblocks;
-    claim_blocks([&](int b) {
-      const auto ub = static_cast<std::size_t>(b);
-      const std::size_t lo = n * ub / nblocks, hi = n * (ub + 1) / nblocks;
-      // The block's array, moved out while it is filled: the blocks' headers sit side by side
-      // in blocks_, and writing through them would share a cache line between threads. Sized
-      // from the block's own count at the last build (its particles' lists are longer or
-      // shorter than the mean: bulk, walls, spray) with 10% to spare, the old array freed
-      // first: growth by doubling would hold up to three times the list while it copies.
-      IndexBlock mine = std::move(blocks_[ub]);
-      const double per_particle = mine.particles > 0 ? static_cast<double>(mine.entries) /
-                                                           static_cast<double>(mine.particles)
-                                                     : mean_count_;
-      const auto expected =
-          static_cast<std::size_t>(1.1 * per_particle * static_cast<double>(hi - lo));
-      if (expected > 0 && (mine.capacity < expected || mine.capacity > 2 * expected)) {
-        mine.data.reset();
-        mine.data.reset(new std::int32_t[expected]);
-        mine.capacity = expected;
+// The lists of block ub of nblocks (equal particle counts), into the block's own array.
+template <int D>
+void NeighborList<D>::list_block(std::size_t ub, std::size_t nblocks, const std::vector<Vec<D>>& x,
+                                 double r2, bool any_periodic) {
+  const std::size_t n = x.size();
+  std::array<const double*, D> xs;
+  for (int k = 0; k < D; ++k) xs[k] = sorted_x_[k].data();
+  const std::size_t lo = n * ub / nblocks, hi = n * (ub + 1) / nblocks;
+  // The block's array, moved out while it is filled: the blocks' headers sit side by side
+  // in blocks_, and writing through them would share a cache line between threads. Sized
+  // from the block's own count at the last build (its particles' lists are longer or
+  // shorter than the mean: bulk, walls, spray) with 10% to spare, the old array freed
+  // first: growth by doubling would hold up to three times the list while it copies.
+  IndexBlock mine = std::move(blocks_[ub]);
+  const double per_particle =
+      mine.particles > 0 ? static_cast<double>(mine.entries) / static_cast<double>(mine.particles)
+                         : mean_count_;
+  const auto expected = static_cast<std::size_t>(1.1 * per_particle * static_cast<double>(hi - lo));
+  if (expected > 0 && (mine.capacity < expected || mine.capacity > 2 * expected)) {
+    mine.data.reset();
+    mine.data.reset(new std::int32_t[expected]);
+    mine.capacity = expected;
+  }
+  std::size_t count = 0;
+  for (std::size_t i = lo; i < hi; ++i) {
+    const std::size_t start = count;
+    const Vec<D> xi = x[i];
+    for_each_candidate_run(i, [&](std::uint32_t q0, std::uint32_t q1) {
+      const std::size_t room = count + (q1 - q0);  // append_within writes every candidate
+      if (room > mine.capacity) {                  // rare: more neighbours than expected
+        const std::size_t capacity = std::max(2 * mine.capacity, room);
+        std::unique_ptr<std::int32_t[]> grown(new std::int32_t[capacity]);
+        std::copy_n(mine.data.get(), count, grown.get());
+        mine.data = std::move(grown);
+        mine.capacity = capacity;
       }
-      std::size_t count = 0;
-      for (std::size_t i = lo; i < hi; ++i) {
-        const std::size_t start = count;
-        const Vec<D> xi = x[i];
-        for_each_candidate_run(i, [&](std::uint32_t q0, std::uint32_t q1) {
-          const std::size_t room = count + (q1 - q0);  // append_within writes every candidate
-          if (room > mine.capacity) {                  // rare: more neighbours than expected
-            const std::size_t capacity = std::max(2 * mine.capacity, room);
-            std::unique_ptr<std::int32_t[]> grown(new std::int32_t[capacity]);
-            std::copy_n(mine.data.get(), count, grown.get());
-            mine.data = std::move(grown);
-            mine.capacity = capacity;
-          }
-          count = append_within<D>(xs, order_.data(), q0, q1, xi, static_cast<std::uint32_t>(i), r2,
-                                   box, any_periodic, mine.data.get(), count);
-        });
-        // Ascending neighbour order, independent of the cell visit order. After a sort by cell
-        // the visit order is already ascending (away from periodic seams), and between sorts the
-        // particles stay nearly in cell order (Sort::when_disordered), so that a row has few
-        // entries out of place: an insertion sort moves only those (std::sort partitions first).
-        std::int32_t* row = mine.data.get() + start;
-        std::int32_t* row_end = mine.data.get() + count;
-        for (std::int32_t* a = row + 1; a < row_end; ++a) {
-          const std::int32_t v = *a;
-          std::int32_t* c = a;
-          for (; c > row && c[-1] > v; --c) *c = c[-1];
-          *c = v;
-        }
-        offsets_[i + 1] = count - start;
-      }
-      std::size_t start = 0;  // the array no longer grows: point each particle at its list
-      for (std::size_t i = lo; i < hi; ++i) {
-        row_begin_[i] = mine.data.get() + start;
-        start += offsets_[i + 1];
-      }
-      mine.entries = count;
-      mine.particles = hi - lo;
-      blocks_[ub] = std::move(mine);
+      count = append_within<D>(xs, order_.data(), q0, q1, xi, static_cast<std::uint32_t>(i), r2,
+                               box_, any_periodic, mine.data.get(), count);
     });
+    // Ascending neighbour order, independent of the cell visit order. After a sort by cell
+    // the visit order is already ascending (away from periodic seams), and between sorts the
+    // particles stay nearly in cell order (Sort::when_disordered), so that a row has few
+    // entries out of place: an insertion sort moves only those (std::sort partitions first).
+    std::int32_t* row = mine.data.get() + start;
+    std::int32_t* row_end = mine.data.get() + count;
+    for (std::int32_t* a = row + 1; a < row_end; ++a) {
+      const std::int32_t v = *a;
+      std::int32_t* c = a;
+      for (; c > row && c[-1] > v; --c) *c = c[-1];
+      *c = v;
+    }
+    offsets_[i + 1] = count - start;
   }
-  // A team smaller than asked for: the unused blocks hold nothing.
-  for (std::size_t b = used_blocks; b < blocks_.size(); ++b) blocks_[b] = IndexBlock{};
-  const auto& kind = particles.kind();
-  work_.resize(n + 1);
-  work_[0] = 0;
-  for (std::size_t i = 0; i < n; ++i) {
-    work_[i + 1] = work_[i] + (is_fluid(kind[i]) ? offsets_[i + 1] : 0);
-    offsets_[i + 1] += offsets_[i];
+  std::size_t start = 0;  // the array no longer grows: point each particle at its list
+  for (std::size_t i = lo; i < hi; ++i) {
+    row_begin_[i] = mine.data.get() + start;
+    start += offsets_[i + 1];
   }
-  mean_count_ = n > 0 ? static_cast<double>(offsets_[n]) / static_cast<double>(n) : 0.0;
+  mine.entries = count;
+  mine.particles = hi - lo;
+  blocks_[ub] = std::move(mine);
 }
 
 template <int D>

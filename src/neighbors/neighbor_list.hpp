@@ -163,6 +163,16 @@ class NeighborList {
 
  private:
   std::size_t cell_of(const Vec<D>& x) const;
+  // The steps of build(): the cell grid over box_ for radius_ (returns the number of cells); the
+  // particles' cells, their order by cell and, as `sort` says, the particles sorted by it, with
+  // the coordinates in cell order (sorted_x_); run(q0, q1) for each range of candidates of
+  // particle i (its stencil's cells); and the lists of one search block.
+  std::size_t size_cells();
+  void sort_by_cell(ParticleSet<D>& particles, std::size_t ncells, Sort sort);
+  template <typename Run>
+  void for_each_candidate_run(std::size_t i, Run&& run) const;
+  void list_block(std::size_t ub, std::size_t nblocks, const std::vector<Vec<D>>& x, double r2,
+                  bool any_periodic);
 
   double radius_ = 0.0;
   Box<D> box_;

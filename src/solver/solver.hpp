@@ -89,9 +89,13 @@ class Solver {
  private:
   void build_neighbors();
   void update_rheology();
-  void predict_velocity();  // u*: predict_explicit or predict_implicit (viscosity.cpp)
-  void predict_explicit();
-  void predict_implicit();  // one SPD solve for the D components
+  // u* (viscosity.cpp): explicit, or implicit with one SPD solve for the D components, with the
+  // pair viscosity viscosity(i, j, r_ij, |r_ij|^2).
+  void predict_velocity();
+  template <typename PairViscosity>
+  void predict_explicit(const Neighborhood<D>& nb, const PairViscosity& viscosity);
+  template <typename PairViscosity>
+  void predict_implicit(const Neighborhood<D>& nb, const PairViscosity& viscosity);
   void advect_predicted();
   void collide();
   void detect_free_surface();

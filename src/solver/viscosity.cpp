@@ -49,23 +49,24 @@ auto pair_viscosity(const std::vector<std::int32_t>& kind, const Slips& slips,
 
 template <int D>
 void Solver<D>::predict_velocity() {
+  const Neighborhood<D> nb{neighbors_, ps_.position()};
+  const auto slips = coulomb_base();
+  const auto viscosity = pair_viscosity<D>(ps_.kind(), slips, ps_.velocity(), ps_.scalar("eta"),
+                                           ps_.scalar("p_plus"), s_, k_laplacian_);
   u_star_.resize(ps_.size());  // every particle's is written below
   if (s_.viscosity_scheme == ViscosityScheme::explicit_)
-    predict_explicit();
+    predict_explicit(nb, viscosity);
   else
-    predict_implicit();
+    predict_implicit(nb, viscosity);
 }
 
 template <int D>
-void Solver<D>::predict_explicit() {
-  const Neighborhood<D> nb{neighbors_, ps_.position()};
+template <typename PairViscosity>
+void Solver<D>::predict_explicit(const Neighborhood<D>& nb, const PairViscosity& viscosity) {
   const auto& kind = ps_.kind();
-  const auto slips = coulomb_base();
   const auto& u = ps_.velocity();
   const double rho = s_.density;
   const double coef = 2.0 * D / (k_laplacian_.lambda * k_laplacian_.n0);
-  const auto viscosity =
-      pair_viscosity<D>(kind, slips, u, ps_.scalar("eta"), ps_.scalar("p_plus"), s_, k_laplacian_);
   neighbors_.parallel_for_each([&](std::size_t i) {
     if (!is_fluid(kind[i])) {
       u_star_[i] = u[i];
@@ -81,16 +82,13 @@ void Solver<D>::predict_explicit() {
 }
 
 template <int D>
-void Solver<D>::predict_implicit() {
-  const Neighborhood<D> nb{neighbors_, ps_.position()};
+template <typename PairViscosity>
+void Solver<D>::predict_implicit(const Neighborhood<D>& nb, const PairViscosity& viscosity) {
   const auto& kind = ps_.kind();
-  const auto slips = coulomb_base();
   const auto& u = ps_.velocity();
   const std::size_t n = ps_.size();
   const double rho = s_.density;
   const double coef = 2.0 * D / (k_laplacian_.lambda * k_laplacian_.n0);
-  const auto viscosity =
-      pair_viscosity<D>(kind, slips, u, ps_.scalar("eta"), ps_.scalar("p_plus"), s_, k_laplacian_);
   // Implicit: (rho/dt) u* - div(eta grad u*) = (rho/dt) u^n + rho g, one SPD solve per component,
   // wall velocities as Dirichlet values.
   const int rows = number_rows(
@@ -145,12 +143,7 @@ void Solver<D>::predict_implicit() {
   }
 }
 
-#define GRANMPS_VISCOSITY(D)                   \
-  template void Solver<D>::predict_velocity(); \
-  template void Solver<D>::predict_explicit(); \
-  template void Solver<D>::predict_implicit();
-GRANMPS_VISCOSITY(2)
-GRANMPS_VISCOSITY(3)
-#undef GRANMPS_VISCOSITY
+template void Solver<2>::predict_velocity();
+template void Solver<3>::predict_velocity();
 
 }  // namespace granmps
