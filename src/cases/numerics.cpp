@@ -11,13 +11,12 @@ enum class ViscosityChoice { automatic, implicit, explicit_ };
 enum class DivergenceForm { corrected, plain };
 enum class Escaped { fail, remove };
 
-// The preconditioners a key offers, with auto (the PPE's) or without (the viscous solves').
+// The registered preconditioners (linear/options.hpp) that a key offers: with automatic (the
+// PPE's) or without (the viscous solves').
 std::vector<std::pair<std::string, Preconditioner>> preconditioner_choices(bool with_auto) {
   std::vector<std::pair<std::string, Preconditioner>> c;
-  if (with_auto) c.emplace_back("auto", Preconditioner::automatic);
-  c.emplace_back("jacobi", Preconditioner::jacobi);
-  c.emplace_back("ichol", Preconditioner::ichol);
-  c.emplace_back("amg", Preconditioner::amg);
+  for (const auto& [name, value] : preconditioner_names)
+    if (with_auto || value != Preconditioner::automatic) c.emplace_back(name, value);
   return c;
 }
 
