@@ -105,10 +105,13 @@ class NeighborList {
   // search (their data stay in its cache), then whatever blocks the other threads have not yet
   // taken, so that a core that runs slower takes fewer (shared cores drift apart in speed),
   // without `schedule(dynamic)`'s moving the particles between the cores' caches
-  // (docs/performance.md). Each block is claimed once, by an atomic count per thread.
+  // (docs/performance.md). Each block is claimed once, by an atomic count per thread. Kept out of
+  // line, so that each loop's body is compiled as a function of its own whatever the region
+  // around it (inlined into parallel_for_each's region, the explicit viscous loop ran slower,
+  // docs/performance.md).
   static constexpr int blocks_per_thread = 4;
   template <typename F>
-  void claim_blocks(F&& f) const {
+  [[gnu::noinline]] void claim_blocks(F&& f) const {
     const int nt = omp_get_num_threads(), t = omp_get_thread_num();
 #pragma omp single
     {
