@@ -204,8 +204,8 @@ void Solver<D>::solve_ppe() {
   template void Solver<D>::assemble_ppe();            \
   template bool Solver<D>::pin_ungrounded_clusters(); \
   template void Solver<D>::solve_ppe();
-  GRANMPS_PRESSURE(2)
-  GRANMPS_PRESSURE(3)
+GRANMPS_PRESSURE(2)
+GRANMPS_PRESSURE(3)
 #undef GRANMPS_PRESSURE
 
 }  // namespace granmps
