@@ -17,26 +17,6 @@ namespace granmps {
 
 namespace {
 
-std::vector<std::string> case_type_names() {
-  std::vector<std::string> names;
-  for (const CaseType* t : case_types()) names.push_back(t->name);
-  return names;
-}
-
-// "fluid blocks in a tank (...) (tank), a granular column collapse (column), ..."
-std::string case_type_docs() {
-  std::vector<std::string> parts;
-  for (const CaseType* t : case_types())
-    parts.push_back(fmt::format("{} (\"{}\")", t->doc, t->name));
-  return fmt::format("{}", fmt::join(parts, ", "));
-}
-
-std::vector<std::string> law_names() {
-  std::vector<std::string> names;
-  for (const RheologyLaw* law : rheology_laws()) names.push_back(law->name);
-  return names;
-}
-
 // The laws that read a [material] key, for its meaning in the reference: " (mu_i, ...)".
 std::string readers_of(const std::string& key) {
   std::vector<std::string> names;
@@ -48,8 +28,8 @@ std::string readers_of(const std::string& key) {
 // The keys that every case reads, before the case types' tables.
 std::vector<KeySpec> case_table_keys() {
   std::vector<KeySpec> k;
-  k.push_back(name_key("case.type", std::nullopt, case_type_names(),
-                       "what the case builds: " + case_type_docs()));
+  k.push_back(name_key("case.type", std::nullopt, entry_names(case_types()),
+                       "what the case builds: " + entry_docs(case_types())));
   k.push_back(
       text_key("case.name", "name of the case in outputs", "the case file's name without .toml"));
   k.push_back(integer_key("case.dimension", 2, 2, 3, "space dimension"));
@@ -60,10 +40,8 @@ std::vector<KeySpec> case_table_keys() {
 // [material]: the choice of law and the base's friction; then each law's own keys.
 std::vector<KeySpec> material_keys() {
   std::vector<KeySpec> k;
-  std::string laws;
-  for (const RheologyLaw* law : rheology_laws())
-    laws += fmt::format("{}{} (\"{}\")", laws.empty() ? "" : ", ", law->doc, law->name);
-  k.push_back(name_key("material.rheology", "newtonian", law_names(), "constitutive law: " + laws));
+  k.push_back(name_key("material.rheology", "newtonian", entry_names(rheology_laws()),
+                       "constitutive law: " + entry_docs(rheology_laws())));
   k.push_back(choice_key<WallFriction>(
       "material.wall_friction", "no_slip",
       {{"no_slip", WallFriction::no_slip}, {"coulomb", WallFriction::coulomb}},

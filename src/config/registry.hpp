@@ -21,6 +21,23 @@ const Entry& find_named(const std::vector<const Entry*>& entries, const std::str
   throw std::logic_error(fmt::format("no {} \"{}\" is registered", kind, name));
 }
 
+// The entries' names, in registration order: the choices of the key that selects one.
+template <typename Entry>
+std::vector<std::string> entry_names(const std::vector<const Entry*>& entries) {
+  std::vector<std::string> names;
+  for (const Entry* e : entries) names.push_back(e->name);
+  return names;
+}
+
+// "doc (\"name\"), doc (\"name\"), ...": the entries for the selecting key's meaning.
+template <typename Entry>
+std::string entry_docs(const std::vector<const Entry*>& entries) {
+  std::string docs;
+  for (const Entry* e : entries)
+    docs += fmt::format("{}{} (\"{}\")", docs.empty() ? "" : ", ", e->doc, e->name);
+  return docs;
+}
+
 // Whether an entry owns `key` (a spec key) among `keys` or shares it by name.
 inline bool reads_key(const std::vector<KeySpec>& keys, const std::vector<std::string>& shared,
                       const std::string& key) {

@@ -3,7 +3,6 @@
 #include <fmt/format.h>
 
 #include <algorithm>
-#include <chrono>
 #include <cmath>
 
 #include "physics/clusters.hpp"
@@ -12,21 +11,15 @@
 
 namespace granmps {
 
-namespace {
-double seconds_since(std::chrono::steady_clock::time_point t0) {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-}
-}  // namespace
-
 template <int D>
 void Solver<D>::solve_pressure() {
-  const auto assembly_start = std::chrono::steady_clock::now();
-  select_ppe_unknowns();
-  assemble_ppe();
-  if (pin_ungrounded_clusters()) assemble_ppe();
-  check_finite_system(system_, rhs_.data(), 1, "pressure Poisson solve");
-  deflate_by_cells(s_.ppe_deflation_cell, SpdSystem::CoarseBuild::beside_check);  // new source
-  stats_.phase_seconds[phase_ppe_assembly] += seconds_since(assembly_start);
+  timed(phase_ppe_assembly, [&] {
+    select_ppe_unknowns();
+    assemble_ppe();
+    if (pin_ungrounded_clusters()) assemble_ppe();
+    check_finite_system(system_, rhs_.data(), 1, "pressure Poisson solve");
+    deflate_by_cells(s_.ppe_deflation_cell, SpdSystem::CoarseBuild::beside_check);  // new source
+  });
   solve_ppe();
 }
 
