@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "cases/builder.hpp"
+#include "cases/case_type.hpp"
 #include "cases/params.hpp"
 
 namespace granmps {
@@ -224,6 +225,41 @@ TEST(CaseParams, ResolvedShippedCasesRoundTrip) {
     ++cases;
   }
   EXPECT_GE(cases, 2);
+}
+
+// Issue #23: a case file that gives only the spacing gets the operators its case type was
+// validated with, shown with that origin; the file and --set still win.
+TEST(CaseParams, CaseTypesDefaultToTheirValidatedOperators) {
+  const std::string column =
+      "[case]\ntype = \"column\"\nend_time = 1.0\n[column]\naspect_ratio = 2.0\nlength = "
+      "0.05\n[material]\nrheology = \"mu_i\"\n[numerics]\nspacing = 0.005\n";
+  const CaseParams p = parse_case_text(column, "column.toml");
+  EXPECT_EQ(p.string("numerics.gradient"), "minimum");
+  EXPECT_EQ(p.string("numerics.divergence"), "plain");
+  EXPECT_FALSE(p.given("numerics.gradient"));
+  EXPECT_TRUE(contains(p.to_toml(), "gradient = \"minimum\"  # default for column cases\n"))
+      << p.to_toml();
+  EXPECT_EQ(parse_case_text(column, "column.toml", {"numerics.gradient=corrected"})
+                .string("numerics.gradient"),
+            "corrected");
+  const std::string incline =
+      "[case]\ntype = \"incline\"\nend_time = 1.0\n[incline]\nangle = 25.0\ndepth = 0.02\n"
+      "[material]\nrheology = \"mu_i\"\n[numerics]\nspacing = 0.002\nshifting = 0.0\n";
+  const CaseParams q = parse_case_text(incline, "incline.toml");
+  EXPECT_EQ(q.string("numerics.gradient"), "corrected_minimum");
+  EXPECT_EQ(q.number("numerics.shifting"), 0.0);  // the file's value
+  // Every case type's default names a key of the table with a value that key accepts.
+  for (const CaseType* t : case_types())
+    for (const auto& [key, value] : t->defaults) {
+      const KeySpec* spec = find_key_spec(key);
+      ASSERT_NE(spec, nullptr) << t->name << ": " << key;
+      ASSERT_TRUE(spec->default_value.has_value()) << key;
+      EXPECT_EQ(value.index(), spec->default_value->index()) << t->name << ": " << key;
+      if (const auto* name = std::get_if<std::string>(&value); name && !spec->choices.empty()) {
+        EXPECT_NE(std::find(spec->choices.begin(), spec->choices.end(), *name), spec->choices.end())
+            << t->name << ": " << key << " = " << *name;
+      }
+    }
 }
 
 TEST(CaseParams, ResolvedCasePrintsOnlyWhatApplies) {

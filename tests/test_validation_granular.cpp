@@ -301,14 +301,16 @@ TEST(GranularValidation, NewtonianFilmOnInclineMatchesNusselt) {
 
 // Coulomb friction on the base: a viscous plug on the 25 deg incline with mu_w = 0.1 slides at
 // g (sin theta - mu_w cos theta) (its momentum balance, whatever its inner shear). 15 particles
-// deep, 0.3 s from rest.
+// deep, 0.3 s from rest. With the minimum-pressure gradient, with which the cap's division among
+// the wall pairs was measured: with the incline's corrected_minimum the plug slides 7% slow
+// (docs/method.md, Known limits).
 TEST(GranularValidation, PlugOnCoulombBaseSlidesAtItsFrictionAcceleration) {
   const double mu_w = 0.1, t_end = 0.3, theta = 25.0 * M_PI / 180.0;
-  const CaseParams p =
-      parse_case((kSourceDir / "cases" / "incline_newtonian.toml").string(),
-                 {"numerics.spacing=2e-3", "case.end_time=0.3", "output.interval=0.3",
-                  "material.viscosity=20.0", "material.wall_friction=coulomb",
-                  fmt::format("material.wall_friction_coefficient={}", mu_w)});
+  const CaseParams p = parse_case(
+      (kSourceDir / "cases" / "incline_newtonian.toml").string(),
+      {"numerics.spacing=2e-3", "case.end_time=0.3", "output.interval=0.3",
+       "numerics.gradient=minimum", "material.viscosity=20.0", "material.wall_friction=coulomb",
+       fmt::format("material.wall_friction_coefficient={}", mu_w)});
   const RunOutput r = run_and_load(p, "coulomb", 1);
   ASSERT_EQ(r.summary.at("status"), "completed") << r.failure;
   const double u = mean_velocity(r.last_frame);

@@ -41,6 +41,9 @@ struct CaseType {
   std::vector<KeySpec> keys;             // the keys of its own tables
   std::vector<std::string> shared_keys;  // keys of other case types' tables it reads
   std::vector<std::string> required;     // keys it needs given (no default)
+  // Defaults of other tables' keys for this case type: the operators its validation used
+  // (docs/method.md, Validation cases). A case file's value or --set still wins.
+  std::vector<std::pair<std::string, Value>> defaults;
   // The reference's note on each of its own tables.
   std::vector<std::pair<std::string, std::string>> table_notes;
   // The checks across its keys, at parse time (the geometry is checked by build).

@@ -126,6 +126,11 @@ const CaseType& column_case() {
       .shared_keys = {"tank.length", "tank.height", "tank.width", "tank.left_wall",
                       "tank.right_wall"},
       .required = {},
+      // The plain operators: the collapse's validation (the Lube band and the convergence of
+      // docs/method.md, Validation cases) used them; the consistent ones of the incline run
+      // out 1.6 times Lube's law at 20 across (both plain operators add friction).
+      .defaults = {{"numerics.gradient", std::string("minimum")},
+                   {"numerics.divergence", std::string("plain")}},
       .table_notes = {{"column",
                        "A granular column collapse, case.type = \"column\". Give exactly two of "
                        "`aspect_ratio`, `length` and `height`; L0 is rounded to whole "

@@ -63,6 +63,11 @@ const CaseType& incline_case() {
                             "whole spacings")},
       .shared_keys = {"tank.width"},
       .required = {"incline.angle", "incline.depth"},
+      // The consistent operators and shifting: the Bagnold profile's validation used them
+      // (docs/method.md, Validation cases); the plain ones add friction and slow the layer.
+      .defaults = {{"numerics.gradient", std::string("corrected_minimum")},
+                   {"numerics.divergence", std::string("corrected")},
+                   {"numerics.shifting", 0.05}},
       .table_notes = {{"incline", "A periodic layer on a slope, case.type = \"incline\"."}},
       .check = nullptr,
       .build2 = build_incline<2>,

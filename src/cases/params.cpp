@@ -123,6 +123,17 @@ void check_case(const CaseParams& cp) {
   if (law.check) law.check(cp);
 }
 
+// The case type's defaults of other tables' keys (its validated operators) where the case gives
+// none; the key table's defaults fill the rest. case.type was checked against the registry.
+void fill_case_type_defaults(CaseParams& cp) {
+  const auto it = cp.settings.find("case.type");
+  if (it == cp.settings.end()) return;  // check_case reports it
+  const CaseType& type = case_type(std::get<std::string>(it->second.value));
+  for (const auto& [key, value] : type.defaults)
+    if (!cp.settings.count(key))
+      cp.settings[key] = Setting{value, fmt::format("default for {} cases", type.name), 0};
+}
+
 // What the reference says about each table: when it applies and what it is for.
 std::string table_note(const std::string& table) {
   for (const CaseType* t : case_types())
@@ -161,6 +172,17 @@ std::string allowed_markdown(const KeySpec& s) {
   return fmt::format("{}`{}`", s.type == ValueType::numbers ? "each " : "", range);
 }
 
+// The Default column: the key table's default, and each case type's own.
+std::string default_markdown(const KeySpec& s) {
+  std::string def = s.default_value     ? fmt::format("`{}`", format_value(*s.default_value))
+                    : s.derived.empty() ? "required"
+                                        : cell(s.derived);
+  for (const CaseType* t : case_types())
+    for (const auto& [key, value] : t->defaults)
+      if (key == s.key) def += fmt::format("; {} cases: `{}`", t->name, format_value(value));
+  return def;
+}
+
 }  // namespace
 
 const std::vector<KeySpec>& case_keys() {
@@ -187,8 +209,10 @@ wrong type or outside its range.
   it; otherwise how the value is found when not given.
 - Unit: SI; `l0` is a multiple of the particle spacing, `L0` of the column length.
 - A number may be written as an integer (`end_time = 2`); an integer key takes integers only.
+- A case type may have its own default for a key of another table (the operators its
+  validation used, docs/method.md): the Default column names it ("column cases: ...").
 - `granmps check CASE` prints the resolved case: the keys that apply to it, with unit and origin
-  (file, --set or default).
+  (file, --set, default, or "default for column cases").
 )";
   for (const auto& table : granmps_key_table().tables()) {
     md += fmt::format("\n## {}\n\n", table == "block[]" ? "[[block]]" : "[" + table + "]");
@@ -199,9 +223,7 @@ wrong type or outside its range.
       if (table_of(s.key) != table) continue;
       std::string key = s.key;
       if (const auto b = key.find("[]"); b != std::string::npos) key.replace(b, 2, "[N]");
-      const std::string def = s.default_value ? fmt::format("`{}`", format_value(*s.default_value))
-                              : s.derived.empty() ? "required"
-                                                  : cell(s.derived);
+      const std::string def = default_markdown(s);
       md += fmt::format("| `{}` | {} | {} | {} | {} | {} |\n", key, type_word(s.type),
                         s.unit.empty() ? "-" : cell(s.unit), def, allowed_markdown(s), cell(s.doc));
     }
@@ -217,6 +239,7 @@ CaseParams parse_case_text(const std::string& text, const std::string& name,
         fmt::format("{}: the case file is empty (it needs at least case.type, "
                     "case.end_time and numerics.spacing)",
                     name));
+  fill_case_type_defaults(cp);
   fill_defaults(cp);
   check_case(cp);
   return cp;

@@ -135,6 +135,7 @@ const CaseType& tank_case() {
                }()},
       .shared_keys = {},
       .required = {"tank.length"},
+      .defaults = {},  // the operators of the key table: the dam break and hydrostatics used them
       .table_notes =
           {{"tank",
             "The tank around the fluid, for case.type = \"tank\" and \"column\"; an \"incline\" "

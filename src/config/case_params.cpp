@@ -14,7 +14,7 @@ void fail_at(const std::string& where, int line, const std::string& key, const s
 
 bool CaseParams::given(const std::string& key) const {
   const auto it = settings.find(key);
-  return it != settings.end() && it->second.origin != "default";
+  return it != settings.end() && !it->second.is_default();
 }
 
 const Setting& CaseParams::get(const std::string& key) const {
@@ -100,7 +100,7 @@ std::string CaseParams::to_toml() const {
   // Given keys that this case ignores: shown, so that a misplaced key does not go unnoticed.
   std::string unused;
   for (const auto& [key, s] : settings)
-    if (s.origin != "default" && !applies(key))
+    if (!s.is_default() && !applies(key))
       unused += fmt::format("#   {} = {}  # {}\n", key, format_value(s.value), s.origin);
   if (!unused.empty()) out += "\n# Given but not used by this case:\n" + unused;
   return out;

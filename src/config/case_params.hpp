@@ -19,8 +19,10 @@ class CaseError : public std::runtime_error {
 
 struct Setting {
   Value value;
-  std::string origin;  // "file", "--set", "default"
-  int line = 0;        // line in the case file, 0 if none
+  std::string origin;  // "file", "--set", "default" or "default for column cases"
+
+  bool is_default() const { return origin.starts_with("default"); }
+  int line = 0;  // line in the case file, 0 if none
 };
 
 class CaseParams {
