@@ -7,6 +7,7 @@
 #include "cases/builder.hpp"
 #include "cases/params.hpp"
 #include "commands/bench.hpp"
+#include "commands/converge.hpp"
 #include "commands/run.hpp"
 #include "commands/sweep.hpp"
 #include "core/exit_codes.hpp"
@@ -23,18 +24,10 @@ int check(const std::string& file, const std::vector<std::string>& sets) {
   const CaseParams p = parse_case(file, sets);
   // The geometry too (a block outside its tank, overlapping blocks, more particles than the
   // machine holds), as a run would build it.
-  std::size_t particles = 0;
-  if (p.integer("case.dimension") == 3) {
-    ParticleSet<3> ps;
-    build_case<3>(p, ps);
-    particles = ps.size();
-  } else {
-    ParticleSet<2> ps;
-    build_case<2>(p, ps);
-    particles = ps.size();
-  }
+  const BuildCount particles = check_build(p);
   fmt::print("{}", p.to_toml());
-  fmt::print("# {} particles (material, walls and dummies)\n", particles);
+  fmt::print("# {} particles ({} material, the rest walls and dummies)\n", particles.total,
+             particles.material);
   fmt::print("# {}: valid\n", file);
   return exit_ok;
 }
@@ -47,6 +40,7 @@ struct Cli {
   int repeat = BenchOptions{}.repeat;
   bool quiet = false, force = false, quick = false, verbose = false;
   SweepOptions sweep_opt;
+  ConvergeOptions converge_opt;
   CLI::App* run = nullptr;
   CLI::App* check = nullptr;
   CLI::App* bench = nullptr;
@@ -54,6 +48,7 @@ struct Cli {
   CLI::App* plot = nullptr;
   CLI::App* reference = nullptr;
   CLI::App* sweep = nullptr;
+  CLI::App* converge = nullptr;
   CLI::App* validate = nullptr;
 };
 
@@ -116,6 +111,20 @@ void add_sweep_and_validate(CLI::App& app, Cli& c) {
       ->check(CLI::PositiveNumber);
   c.sweep->add_flag("--force", s.force, "overwrite an existing sweep directory");
 
+  ConvergeOptions& v = c.converge_opt;
+  c.converge = app.add_subcommand(
+      "converge", "run a case at spacings l0, l0/R, l0/R^2, ...; table and plot of convergence");
+  c.converge->add_option("case", v.case_file, "case file (TOML)")->required();
+  c.converge->add_option("--levels", v.levels, "number of spacings (default 3)")
+      ->check(CLI::Range(2, 8));
+  c.converge->add_option("--ratio", v.ratio, "ratio between successive spacings (default 2)")
+      ->check(CLI::Range(1.05, 4.0));
+  c.converge->add_option("--set", v.sets, "override a key at every level: key=value (repeatable)");
+  c.converge->add_option("--out", v.out_dir, "directory (default runs/<case name>_converge)");
+  c.converge->add_option("--threads", v.threads, "OpenMP threads (default: all)")
+      ->check(CLI::PositiveNumber);
+  c.converge->add_flag("--force", v.force, "overwrite an existing convergence directory");
+
   c.validate = app.add_subcommand(
       "validate", "run the validation cases and print a table of result against reference");
   c.validate->add_flag("--quick", c.quick,
@@ -157,6 +166,7 @@ int dispatch(const Cli& c) {
     if (*c.render) return render_run(c.run_dir, c.field, c.quiet);
     if (*c.plot) return plot_run(c.run_dir);
     if (*c.sweep) return run_sweep(c.sweep_opt);
+    if (*c.converge) return run_converge(c.converge_opt);
     if (*c.validate) return run_validation(c.quick);
     if (*c.reference) {
       fmt::print("{}", case_reference_markdown());

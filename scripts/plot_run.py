@@ -7,6 +7,10 @@
       in RUN_DIR/profiles/.
   plot_run.py --sweep TABLE.csv [--output PNG]
       runout and final height against aspect ratio, with Lube et al.'s scaling laws.
+  plot_run.py --converge TABLE.csv [--output PNG]
+      a convergence study (granmps converge): runout and final height against the particles
+      across L0 with the Richardson estimates, and the front histories and final surfaces of the
+      levels (the level_K run directories beside the table).
 
 Needs only python3-matplotlib and python3-numpy (Debian); draws with the Agg backend, offline.
 """
@@ -351,6 +355,65 @@ def plot_sweep(table, out):
     print(f"plot_run.py: wrote {out}")
 
 
+def plot_convergence(table, out):
+    if not table.exists():
+        fail(f"{table}: no such file")
+    with open(table, newline="") as f:
+        rows = [r for r in csv.DictReader(f)]
+    levels = [r for r in rows if r["level"].isdigit()]
+    extra = {r["level"]: r for r in rows if not r["level"].isdigit()}
+    if not levels:
+        fail(f"{table}: no level rows")
+
+    def num(r, key):
+        try:
+            return float(r[key])
+        except (KeyError, ValueError):
+            return math.nan
+
+    across = np.array([num(r, "across_L0") for r in levels])
+    fig, axes = plt.subplots(2, 2, figsize=(12, 8.5), constrained_layout=True)
+    for ax, key, label in ((axes[0][0], "runout", "runout (x_f − L₀) / L₀ (-)"),
+                           (axes[0][1], "final_height_over_L0", "final height H_∞ / L₀ (-)")):
+        ax.semilogx(across, [num(r, key) for r in levels], "o-", label="granmps")
+        rich = num(extra.get("richardson", {}), key)
+        order = num(extra.get("observed_order", {}), key)
+        if np.isfinite(rich):
+            ax.axhline(rich, color="k", ls="--",
+                       label=f"Richardson estimate {rich:.3g} (observed order {order:.2f})")
+        ax.set_xlabel("particles across L₀, L₀ / l₀ (-)")
+        ax.set_ylabel(label)
+        ax.grid(alpha=0.3, which="both")
+        ax.legend()
+    ax_f, ax_s = axes[1]
+    for r in levels:
+        run = table.parent / f"level_{r['level']}"
+        name = f"{num(r, 'across_L0'):.0f} across"
+        summary = read_json(run / "summary.json") if (run / "summary.json").exists() else {}
+        L0 = number_in(summary, "L0_m") or number_in(summary, "column_width_m")
+        t_unit = number_in(summary, "time_unit_s") or 1.0
+        if (run / "timeseries.csv").exists() and L0:
+            series = read_csv(run / "timeseries.csv")
+            ax_f.plot(series["t_s"] / t_unit, (series["front_m"] - L0) / L0, label=name)
+        surfaces = sorted((run / "surface").glob("h_*.csv")) if (run / "surface").is_dir() else []
+        if surfaces and L0:
+            h = read_csv(surfaces[-1])
+            ax_s.plot(h["x_m"] / L0, h["h_m"] / L0, label=name)
+    ax_f.set_xlabel("t / √(H₀/g) (-)" if levels else "t")
+    ax_f.set_ylabel("runout (x_f − L₀) / L₀ (-)")
+    ax_f.set_title("front histories")
+    ax_s.set_xlabel("x / L₀ (-)")
+    ax_s.set_ylabel("h / L₀ (-)")
+    ax_s.set_title("final surfaces h(x)")
+    for ax in (ax_f, ax_s):
+        ax.grid(alpha=0.3)
+        ax.legend()
+    fig.suptitle(f"convergence in the spacing: {table.parent.name}")
+    fig.savefig(out, dpi=120)
+    plt.close(fig)
+    print(f"plot_run.py: wrote {out}")
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -360,16 +423,21 @@ def main():
                              "(default: ../shared/reference beside the checkout)")
     parser.add_argument("--sweep", type=Path, metavar="TABLE.csv",
                         help="plot a sweep table (aspect_ratio,runout,final_height_over_L0)")
+    parser.add_argument("--converge", type=Path, metavar="TABLE.csv",
+                        help="plot a convergence table (granmps converge)")
     parser.add_argument("--output", type=Path, metavar="PNG",
-                        help="figure of --sweep (default: TABLE.png beside the table)")
+                        help="figure of --sweep or --converge (default: TABLE.png beside it)")
     args = parser.parse_args()
-    if args.sweep is not None:
-        if args.run_dir is not None:
-            parser.error("give either RUN_DIR or --sweep TABLE.csv")
-        plot_sweep(args.sweep, args.output or args.sweep.with_suffix(".png"))
+    if args.sweep is not None or args.converge is not None:
+        if args.run_dir is not None or (args.sweep is not None and args.converge is not None):
+            parser.error("give one of RUN_DIR, --sweep TABLE.csv and --converge TABLE.csv")
+        if args.sweep is not None:
+            plot_sweep(args.sweep, args.output or args.sweep.with_suffix(".png"))
+        else:
+            plot_convergence(args.converge, args.output or args.converge.with_suffix(".png"))
     elif args.run_dir is not None:
         if args.output is not None:
-            parser.error("--output goes with --sweep")
+            parser.error("--output goes with --sweep or --converge")
         plot_run(args.run_dir, find_reference_dir(args.reference_dir))
     else:
         parser.error("give RUN_DIR or --sweep TABLE.csv")

@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
-"""Validation: runs the shipped cases and prints a table of result against reference (Martin &
-Moyce 1952; Lube et al. 2005; the exact Nusselt film; the Bagnold solution of docs/method.md, Validation cases;
+"""Validation: runs the shipped cases and prints a table of result against reference (Lobovsky et
+al. 2014 and, for information, Martin & Moyce 1952; Lube et al. 2005; the exact Nusselt film; the Bagnold solution of docs/method.md, Validation cases;
 the seed's linear velocity profile in the flowing layer). `granmps validate` runs it (full resolution, tens of
 minutes); `granmps validate --quick` at half the resolution. Exit status 0 when every row holds."""
 import array, csv, json, math, os, re, struct, subprocess, sys
@@ -21,12 +21,12 @@ def spacing_of(case):
     raise SystemExit(f"{case}: no numerics.spacing")
 
 
-def run(case, name, *sets):
+def run(case, name, *sets, coarsen=True):
     out = os.path.join(OUT, name)
     cmd = [EXE, "run", os.path.join(ROOT, "cases", case), "--out", out, "--force", "--quiet"]
-    if QUICK:
+    if QUICK and coarsen:
         cmd += ["--set", f"numerics.spacing={2 * spacing_of(case)!r}"]
-    print(f"running {case}{' (quick: twice the spacing)' if QUICK else ''} ...", file=sys.stderr,
+    print(f"running {case}{' (quick: twice the spacing)' if QUICK and coarsen else ''} ...", file=sys.stderr,
           flush=True)
     for s in sets:
         cmd += ["--set", s]
@@ -48,7 +48,7 @@ def interp(xs, ys, x):
 
 def reference(name):
     with open(os.path.join(REF, name)) as f:
-        rows = [l.strip().split(",") for l in f if l[0].isdigit()]
+        rows = [l.strip().split(",") for l in f if l[0].isdigit() or l[0] == "-"]
     return [(float(a), float(b)) for a, b in rows]
 
 
@@ -79,17 +79,37 @@ s, ts = run("hydrostatic.toml", "hydrostatic")
 rel = s["max_speed_m_s"] / math.sqrt(9.81 * s["column_height_m"])
 rows.append(("hydrostatic: max speed / sqrt(gH) at the end", rel, 0.0, "< 0.01", rel < 0.01))
 
+# Lobovsky et al. (2014): the wave tip against their measured clock (t from the gate's first
+# motion), at every data point for t* in [1, 2.4] (the data end at the far wall, t* = 1.6), and
+# the mean front speed over t* > 1 against their 1.34 sqrt(gH). Cheap at the shipped 60 across
+# H, whose spacing also divides the tank's 1.61 m: run so in --quick too.
+s, ts = run("dambreak_lobovsky.toml", "dambreak_lobovsky", coarsen=False)
+H, g = s["column_height_m"], 9.81
+tl = [float(r["t_s"]) / math.sqrt(H / g) for r in ts]
+tip = [float(r["tip_m"]) / H for r in ts]
+for T, Z in reference("lobovsky2014_front_H600.csv"):
+    if 1.0 <= T <= 2.4:
+        z = interp(tl, tip, T)
+        rows.append((f"Lobovsky H600 wave tip Z at t* = {T}", z, Z, "10%", abs(z / Z - 1) <= 0.10))
+pts = [(t_, z_) for t_, z_ in zip(tl, tip) if 1.0 <= t_ <= 1.577]
+n = len(pts); mt = sum(p[0] for p in pts) / n; mz = sum(p[1] for p in pts) / n
+speed = sum((p[0] - mt) * (p[1] - mz) for p in pts) / sum((p[0] - mt) ** 2 for p in pts)
+rows.append(("Lobovsky H600 mean front speed over t* > 1 / sqrt(gH)", speed, 1.34, "10%",
+             abs(speed / 1.34 - 1) <= 0.10))
+
+# Martin & Moyce (1952): for information only (no bar). Their clock is a convention; numerical
+# fronts lead them by 10-18% at T = 1.2-2 without a stated delay (docs/method.md).
 s, ts = run("dambreak.toml", "dambreak")
 a, g = s["column_width_m"], 9.81
 t = [float(r["t_s"]) for r in ts]
 for T, Z in reference("martin_moyce_1952_front.csv"):
     if 1.0 <= T <= 3.0:
-        z = interp(t, [float(r["front_m"]) for r in ts], T / math.sqrt(2 * g / a)) / a
-        rows.append((f"dam break front Z at T = {T}", z, Z, "15%", abs(z / Z - 1) <= 0.15))
+        z = interp(t, [float(r["tip_m"]) for r in ts], T / math.sqrt(2 * g / a)) / a
+        rows.append((f"dam break wave tip Z at T = {T} (Martin & Moyce)", z, Z, "info", None))
 for tau, eta in reference("martin_moyce_1952_height.csv"):
     if 1.0 <= tau <= 2.5:
         h = interp(t, [float(r["height_m"]) for r in ts], tau / math.sqrt(g / a)) / (2 * a)
-        rows.append((f"dam break height h/2a at tau = {tau}", h, eta, "15%", abs(h / eta - 1) <= 0.15))
+        rows.append((f"dam break height h/2a at tau = {tau} (Martin & Moyce)", h, eta, "info", None))
 
 lube = lambda a: 1.2 * a if a < 2.3 else 1.9 * a ** (2 / 3)
 runouts = {}

@@ -23,6 +23,8 @@
 
 #include "cases/params.hpp"
 #include "commands/run.hpp"
+#include "core/interpolate.hpp"
+#include "io/csv.hpp"
 #include "io/vtu_reader.hpp"
 #include "solver/solver.hpp"
 
@@ -45,62 +47,7 @@ inline std::string slurp(const fs::path& file) {
   return s.str();
 }
 
-// A CSV file with a header line; lines that start with '#' are comments.
-struct Table {
-  std::vector<std::string> names;
-  std::vector<std::vector<double>> columns;
-
-  std::size_t rows() const { return columns.empty() ? 0 : columns[0].size(); }
-  const std::vector<double>& operator[](const std::string& name) const {
-    for (std::size_t c = 0; c < names.size(); ++c)
-      if (names[c] == name) return columns[c];
-    throw std::runtime_error("no column " + name);
-  }
-};
-
-inline Table parse_csv(const std::string& text, const std::string& origin) {
-  Table t;
-  std::istringstream in(text);
-  std::string line;
-  while (std::getline(in, line)) {
-    if (line.empty() || line[0] == '#') continue;
-    std::vector<std::string> cells;
-    std::istringstream ls(line);
-    for (std::string cell; std::getline(ls, cell, ',');) cells.push_back(cell);
-    if (t.names.empty()) {
-      t.names = cells;
-      t.columns.resize(cells.size());
-      continue;
-    }
-    if (cells.size() != t.names.size())
-      throw std::runtime_error(origin + ": a row has " + std::to_string(cells.size()) +
-                               " cells, the header " + std::to_string(t.names.size()));
-    // A cell that is not a number (a status word) reads as NaN; a number must be whole.
-    for (std::size_t c = 0; c < cells.size(); ++c) {
-      std::size_t used = 0;
-      double v = std::nan("");
-      try {
-        v = std::stod(cells[c], &used);
-      } catch (const std::invalid_argument&) {
-        used = cells[c].size();
-      }
-      if (used != cells[c].size())
-        throw std::runtime_error(origin + ": cell '" + cells[c] + "' is a cut number");
-      t.columns[c].push_back(v);
-    }
-  }
-  return t;
-}
-
-// Linear interpolation of y(x) for increasing x; NaN outside [x.front(), x.back()].
-inline double interpolate(const std::vector<double>& x, const std::vector<double>& y, double at) {
-  if (x.empty() || at < x.front() || at > x.back()) return std::nan("");
-  const auto hi = std::lower_bound(x.begin(), x.end(), at);
-  const std::size_t j = static_cast<std::size_t>(hi - x.begin());
-  if (j == 0) return y[0];
-  const double w = (at - x[j - 1]) / (x[j] - x[j - 1]);
-  return y[j - 1] + w * (y[j] - y[j - 1]);
-}
+using Table = CsvTable;  // io/csv.hpp
 
 inline double gravity_magnitude(const CaseParams& p) {
   double g2 = 0.0;

@@ -92,6 +92,47 @@ TEST(Commands, SweepOverAspectRatioGivesTableAndPlot) {
   fs::remove_all(dir);
 }
 
+// granmps converge at 10 and 20 particles across L0 (a = 1.25, to t* = 6, after the stop at
+// t* = 5.4): two level rows, the order and Richardson rows, a plot. Measured: runout 2.25 and
+// 2.08 (-7.8%), L1 front 0.075, L1 surface 0.082 (docs/method.md, Convergence). The bounds
+// leave the round-off of a collapse room (1-3%, Known limits) and fail where the levels do not
+// resolve the same deposit: a runout that moved by more than 15%, a surface that moved by more
+// than a fifth of the deposit.
+TEST(Commands, ConvergeWritesTheTableAndThePlot) {
+  const fs::path dir = fs::temp_directory_path() / fmt::format("granmps_cmd_conv_{}", ::getpid());
+  const auto [rc, out] = shell(fmt::format(
+      "{} converge {}/cases/column_a1.25.toml --levels 2 --set numerics.spacing=5e-3 --set "
+      "case.end_time=0.48 --out {} --force --threads 2",
+      kExe.string(), kSourceDir.string(), dir.string()));
+  std::printf("%s", out.c_str());
+  ASSERT_EQ(rc, 0) << out;
+  const Table t = parse_csv(slurp(dir / "converge.csv"), "converge.csv");
+  ASSERT_EQ(t.rows(), 4u);  // two levels, observed_order, richardson
+  EXPECT_DOUBLE_EQ(t["spacing_m"][1], 2.5e-3);
+  EXPECT_NEAR(t["runout_change"][1], 0.0, 0.15);
+  EXPECT_GT(t["front_l1"][1], 0.0);
+  EXPECT_LT(t["front_l1"][1], 0.3);
+  EXPECT_LT(t["surface_l1"][1], 0.2);
+  EXPECT_TRUE(std::isnan(t["runout"][2]));  // two levels give no order
+  EXPECT_GT(fs::file_size(dir / "converge.png"), 10000u);
+  fs::remove_all(dir);
+}
+
+// Every level is checked before the first runs: 1.61 m is no whole number of spacings at the
+// second level (l0 = 6.67 mm), so nothing runs or is written, and the message names the level.
+TEST(Commands, ConvergeChecksEveryLevelFirst) {
+  const fs::path dir =
+      fs::temp_directory_path() / fmt::format("granmps_cmd_conv_bad_{}", ::getpid());
+  fs::remove_all(dir);
+  const auto [rc, out] =
+      shell(fmt::format("{} converge {}/cases/dambreak_lobovsky.toml --ratio 1.5 --out {}",
+                        kExe.string(), kSourceDir.string(), dir.string()));
+  EXPECT_EQ(rc, 2) << out;
+  EXPECT_NE(out.find("level 1"), std::string::npos) << out;
+  EXPECT_NE(out.find("tank.length"), std::string::npos) << out;
+  EXPECT_FALSE(fs::exists(dir));
+}
+
 // The bench reports the run of median time among repeats: one run slowed by the other tenants of
 // a shared machine (docs/performance.md) moves the figure by one place at most.
 TEST(Commands, BenchReportsTheMedianRun) {

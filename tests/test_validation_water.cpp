@@ -121,6 +121,31 @@ void check_water_at_rest(const CaseParams& p, const RunOutput& r, double pressur
   EXPECT_LT(peak, 1.0);
 }
 
+// A simulated series y(t) against a reference table's rows whose abscissa lies in [lo, hi]: one
+// printed line and one EXPECT per row (relative error within tol). The reference's abscissa times
+// t_unit is the series' time, the series divided by y_unit the reference's ordinate.
+struct Agreement {
+  double worst = 0.0;  // largest relative error
+  int points = 0;
+};
+Agreement expect_agreement(const Table& ref, const char* x_name, const char* y_name, double lo,
+                           double hi, const std::vector<double>& t, const std::vector<double>& y,
+                           double t_unit, double y_unit, double tol) {
+  std::printf("  %6s %8s %8s %8s\n", x_name, "ref", "granmps", "error");
+  Agreement a;
+  for (std::size_t i = 0; i < ref.rows(); ++i) {
+    const double x = ref[x_name][i], y_ref = ref[y_name][i];
+    if (x < lo || x > hi) continue;
+    const double y_sim = interpolate(t, y, x * t_unit) / y_unit;
+    const double err = (y_sim - y_ref) / y_ref;
+    std::printf("  %6.3f %8.3f %8.3f %+7.1f%%\n", x, y_ref, y_sim, 100.0 * err);
+    EXPECT_LE(std::abs(err), tol) << y_name << " at " << x_name << " = " << x;
+    a.worst = std::max(a.worst, std::abs(err));
+    ++a.points;
+  }
+  return a;
+}
+
 // a. Hydrostatic tank, cases/hydrostatic.toml as shipped: 0.5 m of water, 40 particles deep, 2 s.
 TEST(WaterValidation, HydrostaticTankStaysAtRest) {
   const CaseParams p = parse_case((kSourceDir / "cases" / "hydrostatic.toml").string());
@@ -171,36 +196,21 @@ TEST(WaterValidation, DamBreakMatchesMartinMoyce) {
   // the model has no contact-line forces on the thin tip), so the bar reached is asserted,
   // together with the physical bound and monotonicity below.
   const double front_issue_tol = 0.15;
-  const double front_tol = 0.25;  // Issue #2 asks for 15%; the solver reaches 19.6% (20.8% at
-                                  // 80 across a)
+  const double front_tol = 0.25;  // Issue #2 asks for 15%; the solver reaches 20.8% (the front
+                                  // at 0.05 a, docs/method.md, Quantities)
   std::printf("\n  Front, Z = x_f/a vs T = t sqrt(2g/a)\n");
-  std::printf("  %6s %8s %8s %8s %9s\n", "T", "Z_MM", "Z_sim", "error", "1+2T");
-  double worst_front = 0.0;
-  int front_points = 0;
-  for (std::size_t i = 0; i < front_ref.rows(); ++i) {
-    const double T = front_ref["T"][i], Z_ref = front_ref["Z"][i];
-    if (T < 1.0 || T > 3.0) continue;
-    const double Z = interpolate(t, front, T * T_unit) / a;
-    const double err = (Z - Z_ref) / Z_ref;
-    std::printf("  %6.2f %8.3f %8.3f %+7.1f%% %9.3f\n", T, Z_ref, Z, 100.0 * err, 1.0 + 2.0 * T);
-    EXPECT_LE(std::abs(err), front_tol) << "front at T = " << T;
-    worst_front = std::max(worst_front, std::abs(err));
-    ++front_points;
-  }
+  const Agreement fa =
+      expect_agreement(front_ref, "T", "Z", 1.0, 3.0, t, front, T_unit, a, front_tol);
   std::printf("  worst front error %.1f%% over %d points (issue #2: %.0f%%; asserted: %.0f%%)\n",
-              100.0 * worst_front, front_points, 100.0 * front_issue_tol, 100.0 * front_tol);
-  EXPECT_GE(front_points, 10);
+              100.0 * fa.worst, fa.points, 100.0 * front_issue_tol, 100.0 * front_tol);
+  EXPECT_GE(fa.points, 10);
 
   // docs/method.md, Validation cases: an inviscid front obeys Z < 1 + 2T (2 sqrt(g h0) is the
   // shallow-water front speed), checked at every row. The front must also only advance, up to T =
   // 3: later it meets the end wall at Z = 5. A dip below the running maximum is noise of the front
-  // measure (bins of one l0, and a thin tip that drops in and out of the 2 l0 thickness test). The
-  // retreat is bounded in spacings: the measure moves in bins of l0, and the thin tip of the surge
-  // thins and detaches, when the front falls back to the last bin 2 l0 thick (measured: up to 8.8
-  // l0, at T = 2.91, where the tip, about 9 l0 long and 2 particles thick, flickers from step to
-  // step between one and two particles in a bin, and the front between Z = 3.84 and 4.03; a change
-  // of the round-off moves it between 7 and 9 l0). 10 l0 (0.25 a) still catches a front that really
-  // goes back.
+  // measure: the thin tip of the surge thins and breaks up, and the front falls back to where the
+  // surface is 0.05 a high (measured: 1.8 l0 at T = 2.61). 10 l0 (0.25 a) still catches a front
+  // that really goes back.
   const double l0 = p.number("numerics.spacing");
   const double dip_tol = 10.0 * l0;
   int over_bound = 0;
@@ -224,22 +234,58 @@ TEST(WaterValidation, DamBreakMatchesMartinMoyce) {
   // Issue #2: the residual height at the back wall within 15%.
   const double height_tol = 0.15;
   std::printf("\n  Height at the back wall, h/(2a) vs tau = t sqrt(g/a)\n");
-  std::printf("  %6s %8s %8s %8s\n", "tau", "eta_MM", "eta_sim", "error");
-  double worst_height = 0.0;
-  int height_points = 0;
-  for (std::size_t i = 0; i < height_ref.rows(); ++i) {
-    const double tau = height_ref["tau"][i], eta_ref = height_ref["eta"][i];
-    if (tau < 1.0 || tau > 2.5) continue;
-    const double eta = interpolate(t, height, tau * tau_unit) / H0;
-    const double err = (eta - eta_ref) / eta_ref;
-    std::printf("  %6.2f %8.3f %8.3f %+7.1f%%\n", tau, eta_ref, eta, 100.0 * err);
-    EXPECT_LE(std::abs(err), height_tol) << "height at tau = " << tau;
-    worst_height = std::max(worst_height, std::abs(err));
-    ++height_points;
+  const Agreement ha =
+      expect_agreement(height_ref, "tau", "eta", 1.0, 2.5, t, height, tau_unit, H0, height_tol);
+  std::printf("  worst height error %.1f%% over %d points (tolerance %.0f%%)\n", 100.0 * ha.worst,
+              ha.points, 100.0 * height_tol);
+  EXPECT_GE(ha.points, 7);
+}
+
+// Issue #23: the dam break of Lobovsky et al. (2014), whose clock starts at the gate's first
+// motion (docs/method.md, Validation cases): H = L = 0.6 m, the shipped case at 60 across H, run
+// until the wave tip reaches the far wall (t* = 1.6; the data end there). The wave tip (tip_m:
+// the leading edge of the furthest attached particle) against Z = x/H at every data point for
+// t* in [1, 2.4], and the mean front speed over t* > 1 against their 1.34 sqrt(gH) (Table 1).
+TEST(WaterValidation, DamBreakMatchesLobovsky) {
+  const fs::path ref_file = kReferenceDir / "lobovsky2014_front_H600.csv";
+  const Table ref = parse_csv(slurp(ref_file), ref_file.string());
+  const CaseParams shipped = parse_case((kSourceDir / "cases" / "dambreak_lobovsky.toml").string());
+  const double H = shipped.numbers("block[0].y")[1], g = gravity_magnitude(shipped);
+  const double t_unit = std::sqrt(H / g);  // s: t* = t / t_unit
+  const double wall_t_star = 1.65;
+  const CaseParams p = parse_case((kSourceDir / "cases" / "dambreak_lobovsky.toml").string(),
+                                  {fmt::format("case.end_time={:.17g}", wall_t_star * t_unit)});
+  const RunOutput r = run_and_load(p, "lobovsky", kValidationThreads);
+  ASSERT_EQ(r.summary.at("status"), "completed") << r.failure;
+  const auto& t = r.series["t_s"];
+  const auto& tip = r.series["tip_m"];
+  // 10% at every point, as the issue asks: the measured clock leaves no delay to fit, and the
+  // repeatability of the experiment's tip is a few percent (Lobovsky et al., Fig. 12's scatter).
+  const double tol = 0.10;
+  std::printf("\n  Wave tip, Z = x/H vs t* = t sqrt(g/H) (Lobovsky et al. 2014, H = 600 mm)\n");
+  const Agreement tip_agreement =
+      expect_agreement(ref, "t_star", "Z", 1.0, std::min(2.4, wall_t_star), t, tip, t_unit, H, tol);
+  EXPECT_GE(tip_agreement.points, 30);
+  // The mean speed over t* > 1: the least-squares slope dZ/dt* over [1, 1.577], the data's last
+  // point before the far wall (their 1.34; the data's own slope there is 1.338).
+  double n = 0.0, sx = 0.0, sy = 0.0, sxx = 0.0, sxy = 0.0;
+  for (std::size_t i = 0; i < t.size(); ++i) {
+    const double ts = t[i] / t_unit;
+    if (ts < 1.0 || ts > 1.577) continue;
+    const double Z = tip[i] / H;
+    n += 1.0;
+    sx += ts;
+    sy += Z;
+    sxx += ts * ts;
+    sxy += ts * Z;
   }
-  std::printf("  worst height error %.1f%% over %d points (tolerance %.0f%%)\n",
-              100.0 * worst_height, height_points, 100.0 * height_tol);
-  EXPECT_GE(height_points, 7);
+  ASSERT_GT(n, 10.0);
+  const double speed = (n * sxy - sx * sy) / (n * sxx - sx * sx);
+  std::printf(
+      "  worst tip error %.1f%% over %d points (tolerance %.0f%%); mean speed over t* > 1: "
+      "%.3f sqrt(gH) (Lobovsky et al.: 1.34, tolerance 10%%)\n",
+      100.0 * tip_agreement.worst, tip_agreement.points, 100.0 * tol, speed);
+  EXPECT_NEAR(speed / 1.34, 1.0, 0.10);
 }
 
 // c. A small 3D box: the 3D instantiation builds, runs and keeps water at rest.
@@ -277,7 +323,8 @@ TEST(WaterValidation, ReproducibleDamBreak) {
 }
 
 TEST(WaterValidation, ReferenceCopiesMatchTheShared) {
-  for (const char* name : {"martin_moyce_1952_front.csv", "martin_moyce_1952_height.csv"}) {
+  for (const char* name : {"martin_moyce_1952_front.csv", "martin_moyce_1952_height.csv",
+                           "lobovsky2014_front_H600.csv"}) {
     if (!fs::exists(kSharedReferenceDir / name)) continue;  // a clone without ../shared
     EXPECT_EQ(slurp(kReferenceDir / name), slurp(kSharedReferenceDir / name)) << name;
   }

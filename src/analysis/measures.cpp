@@ -8,6 +8,98 @@
 
 namespace granmps {
 
+namespace {
+
+// The highest of the sorted heights [first, last) reached from the floor (y = 0) in steps of at
+// most 2 l0, or 0: what stands on the floor, without a particle or drop above a gap.
+template <typename It>
+double standing_height(It first, It last, double l0) {
+  double standing = 0.0;
+  for (auto it = first; it != last && *it - standing <= 2.0 * l0; ++it) standing = *it;
+  return standing;
+}
+
+}  // namespace
+
+template <int D>
+SurfaceProfile surface_profile(const ParticleSet<D>& ps, double x_lo, double x_hi, double l0) {
+  SurfaceProfile s;
+  s.x_lo = x_lo;
+  s.width = l0;
+  const auto bins = static_cast<std::size_t>(std::max(1.0, std::ceil((x_hi - x_lo) / l0 - 1e-9)));
+  s.count.assign(bins, 0);
+  s.reach.assign(bins, x_lo);
+  s.top.assign(bins, 0.0);
+  const auto& x = ps.position();
+  const auto& kind = ps.kind();
+  const std::size_t n = ps.size();
+  // The bin of each material particle inside [x_lo, x_hi), or bins (none).
+  const auto bin_of = [&](std::size_t i) {
+    if (!is_fluid(kind[i])) return bins;
+    const double b = std::floor((x[i][0] - x_lo) / l0);
+    return b < 0.0 ? bins : std::min(bins - 1, static_cast<std::size_t>(b));
+  };
+  for (std::size_t i = 0; i < n; ++i)
+    if (const std::size_t b = bin_of(i); b < bins) {
+      ++s.count[b];
+      s.reach[b] = std::max(s.reach[b], x[i][0] + 0.5 * l0);
+    }
+  // The heights sorted by bin (a counting sort), then within each bin.
+  std::vector<std::size_t> start(bins + 1, 0);
+  for (std::size_t b = 0; b < bins; ++b) start[b + 1] = start[b] + s.count[b];
+  std::vector<double> y(start[bins]);
+  std::vector<std::size_t> next(start.begin(), start.end() - 1);
+  for (std::size_t i = 0; i < n; ++i)
+    if (const std::size_t b = bin_of(i); b < bins) y[next[b]++] = x[i][1];
+  const auto segment = [&](std::size_t b) {
+    return std::pair{y.begin() + static_cast<std::ptrdiff_t>(start[b]),
+                     y.begin() + static_cast<std::ptrdiff_t>(start[b + 1])};
+  };
+  for (std::size_t b = 0; b < bins; ++b) std::sort(segment(b).first, segment(b).second);
+  // What stands is found in the window of the bin and its two neighbours (three spacings wide),
+  // so that the disorder of a deposit, which leaves vertical gaps in a bin one spacing wide, does
+  // not cut it; the bin's top is its highest particle below that.
+  std::vector<double> window;
+  for (std::size_t b = 0; b < bins; ++b) {
+    if (s.count[b] == 0) continue;
+    window.clear();
+    for (std::size_t w = b > 0 ? b - 1 : 0; w <= std::min(b + 1, bins - 1); ++w)
+      window.insert(window.end(), segment(w).first, segment(w).second);
+    std::sort(window.begin(), window.end());
+    const double standing = standing_height(window.begin(), window.end(), l0);
+    const auto [first, last] = segment(b);
+    const auto below = std::upper_bound(first, last, standing);
+    if (below != first) s.top[b] = *(below - 1) + 0.5 * l0;
+  }
+  return s;
+}
+
+double front_position(const SurfaceProfile& s, double h_f, double* tip) {
+  // The bins reached from the first across gaps of at most one empty bin (the disorder of a thin
+  // layer leaves such gaps; a wider one detaches what lies beyond).
+  std::size_t n = 0;
+  for (std::size_t b = 0; b < s.count.size(); ++b) {
+    if (s.count[b] > 0) {
+      n = b + 1;
+    } else if (b + 1 > n + 1) {
+      break;
+    }
+  }
+  if (n == 0) {
+    *tip = s.x_lo;
+    return s.x_lo;
+  }
+  *tip = s.reach[n - 1];
+  double front = s.x_lo;
+  for (std::size_t b = 0; b < n; ++b) {
+    const double xa = s.centre(b), ha = s.top[b];
+    const double xb = b + 1 < n ? s.centre(b + 1) : *tip, hb = b + 1 < n ? s.top[b + 1] : 0.0;
+    if (ha < h_f) continue;
+    front = hb >= h_f ? xb : xa + (ha - h_f) / (ha - hb) * (xb - xa);
+  }
+  return front;
+}
+
 template <int D>
 FlowMeasures measure_flow(const ParticleSet<D>& ps, const CaseInfo& info, double density) {
   FlowMeasures m;
@@ -16,25 +108,12 @@ FlowMeasures measure_flow(const ParticleSet<D>& ps, const CaseInfo& info, double
   const auto& u = ps.velocity();
   const auto& kind = ps.kind();
   const std::size_t n = ps.size();
-  // Column sites per bin that make a layer one spacing thick (the width in spacings in 3D).
-  double sites_per_layer = 1.0;
-  if constexpr (D == 3) {
-    double zmax = 0.0;
-#pragma omp parallel for schedule(static) reduction(max : zmax)
-    for (std::size_t i = 0; i < n; ++i)
-      if (is_fluid(kind[i])) zmax = std::max(zmax, x[i][2]);
-    sites_per_layer = std::max(1.0, std::round(zmax / l0 + 0.5));
-  }
   const double x_ref = info.symmetric ? 0.0 : info.domain_x_lo;
-  const double x_far = info.domain_x_hi;
-  const int nbins = std::max(1, static_cast<int>(std::ceil((x_far - x_ref) / l0)) + 1);
-  const auto bins = static_cast<std::size_t>(nbins);
-  // One pass under OpenMP, every thread into its own bins and lists, merged in thread order: the
-  // counts, reaches, maxima and sorted heights do not depend on the thread count, the kinetic
-  // energy's sum on it only in its last digits (a diagnostic, measured every step).
+  // One pass under OpenMP, every thread into its own lists, merged in thread order: the maxima
+  // and sorted heights do not depend on the thread count, the kinetic energy's sum on it only in
+  // its last digits (a diagnostic, measured every step).
   struct alignas(64) Part {  // a cache line apart: every particle writes ke2 and max_speed
-    std::vector<int> count;
-    std::vector<double> reach;
+    bool used = false;
     std::vector<double> column_y, band_y;  // heights in the column one spacing wide at the wall
                                            // (or axis), and in the band two spacings wide
     double ke2 = 0.0, max_speed = 0.0;
@@ -43,8 +122,7 @@ FlowMeasures measure_flow(const ParticleSet<D>& ps, const CaseInfo& info, double
 #pragma omp parallel
   {
     Part& mine = parts[static_cast<std::size_t>(omp_get_thread_num())];
-    mine.count.assign(bins, 0);
-    mine.reach.assign(bins, x_ref);
+    mine.used = true;
 #pragma omp for schedule(static)
     for (std::size_t i = 0; i < n; ++i) {
       if (!is_fluid(kind[i])) continue;
@@ -57,24 +135,14 @@ FlowMeasures measure_flow(const ParticleSet<D>& ps, const CaseInfo& info, double
         mine.band_y.push_back(x[i][1]);
         if (from_axis < l0) mine.column_y.push_back(x[i][1]);
       }
-      if (xi < 0.0) continue;
-      const auto b = static_cast<std::size_t>(std::min(nbins - 1, static_cast<int>(xi / l0)));
-      ++mine.count[b];
-      mine.reach[b] = std::max(mine.reach[b], x[i][0] + 0.5 * l0);
     }
   }
-  std::vector<int> count(bins, 0);
-  std::vector<double> reach(bins, x_ref);
   std::vector<double> column_y, band_y;
   double ke2 = 0.0;
   for (const Part& p : parts) {
-    if (p.count.empty()) continue;  // a thread of a smaller team
+    if (!p.used) continue;  // a thread of a smaller team
     ke2 += p.ke2;
     m.max_speed = std::max(m.max_speed, p.max_speed);
-    for (std::size_t b = 0; b < bins; ++b) {
-      count[b] += p.count[b];
-      reach[b] = std::max(reach[b], p.reach[b]);
-    }
     column_y.insert(column_y.end(), p.column_y.begin(), p.column_y.end());
     band_y.insert(band_y.end(), p.band_y.begin(), p.band_y.end());
   }
@@ -84,25 +152,19 @@ FlowMeasures measure_flow(const ParticleSet<D>& ps, const CaseInfo& info, double
   // The height: the top of the column, counting only the material that stands on the floor: up
   // to the first gap of more than 2 l0 in the band (two particles a row, so that the column's
   // own disorder leaves no such gap), so that a droplet left on the wall above it does not count
-  // (as single saltating particles do not count for the front; see measures.hpp).
+  // (as saltating particles do not count for the surface; see measures.hpp).
   std::sort(band_y.begin(), band_y.end());
-  double standing = 0.0;  // from the floor, y = 0
-  for (const double y : band_y) {
-    if (y - standing > 2.0 * l0) break;
-    standing = y;
-  }
+  const double standing = standing_height(band_y.begin(), band_y.end(), l0);
   m.height = 0.0;
   for (const double y : column_y)
     if (y <= standing) m.height = std::max(m.height, y + 0.5 * l0);
-  m.front = x_ref;
-  for (int b = 0; b < nbins; ++b) {
-    const auto c = static_cast<double>(count[static_cast<std::size_t>(b)]);
-    if (c == 0.0) break;  // a gap: what lies beyond is detached
-    if (c / sites_per_layer >= 2.0 - 1e-9) m.front = reach[static_cast<std::size_t>(b)];
-  }
+  m.front = front_position(surface_profile(ps, x_ref, info.domain_x_hi, l0), info.front_thickness,
+                           &m.tip);
   return m;
 }
 
+template SurfaceProfile surface_profile(const ParticleSet<2>&, double, double, double);
+template SurfaceProfile surface_profile(const ParticleSet<3>&, double, double, double);
 template FlowMeasures measure_flow(const ParticleSet<2>&, const CaseInfo&, double);
 template FlowMeasures measure_flow(const ParticleSet<3>&, const CaseInfo&, double);
 

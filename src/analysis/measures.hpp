@@ -1,5 +1,6 @@
-// Quantities that users read in the time series and summary.json: front position, height at the
-// wall or on the axis, kinetic energy, peak speed.
+// Quantities that users read in the time series and summary.json: the free surface h(x), the
+// front and the tip, the height at the wall or on the axis, kinetic energy, peak speed
+// (docs/method.md, Quantities).
 #pragma once
 #include <vector>
 
@@ -8,16 +9,40 @@
 
 namespace granmps {
 
+// The free surface h(x) in bins one spacing wide from x_lo: in each bin the top (m above the
+// floor, y = 0, to the particles' upper edge) of the material standing on the floor, up to the
+// first gap of more than 2 l0 in the bin and its two neighbours, so that a saltating particle
+// above the deposit does not count; with each bin's particle count and leading edge (the
+// furthest particle's x + l0/2).
+struct SurfaceProfile {
+  double x_lo = 0.0, width = 0.0;  // m: the first bin's left edge, and the bins' width
+  std::vector<int> count;
+  std::vector<double> top, reach;  // m
+
+  double centre(std::size_t b) const { return x_lo + (static_cast<double>(b) + 0.5) * width; }
+};
+
+template <int D>
+SurfaceProfile surface_profile(const ParticleSet<D>& particles, double x_lo, double x_hi,
+                               double l0);
+
 struct FlowMeasures {
-  double front = 0.0;           // m: x of the leading edge (right-hand front if symmetric)
+  double front = 0.0;           // m: x_f, where the deposit thins to front_thickness
+  double tip = 0.0;             // m: leading edge of the furthest particle of the deposit
   double height = 0.0;          // m: height at the back wall, or on the axis (no droplets)
   double kinetic_energy = 0.0;  // J (per metre of depth in 2D)
   double max_speed = 0.0;       // m/s
 };
 
-// The front is the furthest point where the deposit is at least 2 l0 thick, reached from the
-// column through occupied columns only, so that single saltating particles and detached drops
-// do not count. Thickness is measured in bins of one spacing along x.
+// The front and the tip on the bins reached from the column (the axis of a symmetric collapse,
+// the back wall otherwise) across gaps of at most one empty bin, so that detached particles do
+// not count.
+// The front is the furthest point where h(x), linear between bin centres and falling to zero at
+// the tip, is at least h_f = info.front_thickness thick: a physical thickness, the same at every
+// resolution. Below one spacing (what a layer of particles resolves) it lies between the last
+// bin centre and the tip.
+double front_position(const SurfaceProfile& profile, double h_f, double* tip);
+
 template <int D>
 FlowMeasures measure_flow(const ParticleSet<D>& particles, const CaseInfo& info, double density);
 

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <map>
 
+#include "analysis/measures.hpp"
 #include "io/csv.hpp"
 
 namespace granmps {
@@ -69,19 +70,10 @@ void write_profiles(const ParticleSet<D>& ps, const CaseInfo& info, double time,
 template <int D>
 void write_surface(const ParticleSet<D>& ps, const CaseInfo& info, double,
                    const std::filesystem::path& file) {
-  const double l0 = info.spacing;
-  std::map<long, double> top;
-  const auto& x = ps.position();
-  const auto& kind = ps.kind();
-  for (std::size_t i = 0; i < ps.size(); ++i) {
-    if (!is_fluid(kind[i])) continue;
-    const long k = static_cast<long>(std::floor(x[i][0] / l0));
-    const double h = x[i][1] + 0.5 * l0;
-    auto it = top.find(k);
-    if (it == top.end() || h > it->second) top[k] = h;
-  }
+  const SurfaceProfile s = surface_profile(ps, info.domain_x_lo, info.domain_x_hi, info.spacing);
   CsvWriter csv(file, {"x_m", "h_m"});
-  for (const auto& [k, h] : top) csv.row({(k + 0.5) * l0, h});
+  for (std::size_t b = 0; b < s.top.size(); ++b)
+    if (s.top[b] > 0.0) csv.row({s.centre(b), s.top[b]});
 }
 
 template void write_profiles(const ParticleSet<2>&, const CaseInfo&, double,

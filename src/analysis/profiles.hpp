@@ -16,7 +16,9 @@ template <int D>
 void write_profiles(const ParticleSet<D>& particles, const CaseInfo& info, double time,
                     const std::filesystem::path& run_dir);
 
-// Writes the free surface h(x): the top of the deposit in bins one spacing wide (x_m, h_m).
+// Writes the free surface h(x) of surface_profile (measures.hpp): the top of the material
+// standing on the floor, in bins one spacing wide across the tank (x_m, h_m; bins with none are
+// left out).
 template <int D>
 void write_surface(const ParticleSet<D>& particles, const CaseInfo& info, double time,
                    const std::filesystem::path& file);

@@ -125,6 +125,22 @@ void remove_group(ParticleSet<D>& ps, int group) {
   ps.permute(keep);
 }
 
+namespace {
+template <int D>
+BuildCount count_built(const CaseParams& p) {
+  ParticleSet<D> ps;
+  build_case<D>(p, ps);
+  BuildCount c;
+  c.total = ps.size();
+  for (const auto k : ps.kind()) c.material += is_fluid(k) ? 1 : 0;
+  return c;
+}
+}  // namespace
+
+BuildCount check_build(const CaseParams& p) {
+  return p.integer("case.dimension") == 3 ? count_built<3>(p) : count_built<2>(p);
+}
+
 template BuiltCase<2> build_case(const CaseParams&, ParticleSet<2>&);
 template BuiltCase<3> build_case(const CaseParams&, ParticleSet<3>&);
 template void remove_group(ParticleSet<2>&, int);

@@ -35,6 +35,7 @@ struct CaseInfo {
   std::vector<double> sections_x;     // m
   std::vector<double> lines_y;        // m
   std::vector<double> profile_times;  // s
+  double front_thickness = 0.0;       // m: h_f of the front (docs/method.md, Quantities)
 
   double incline_angle = 0.0;                   // rad
   double incline_depth = 0.0;                   // m
@@ -52,6 +53,13 @@ struct BuiltCase {
 // Throws CaseError naming the key for inconsistent geometry.
 template <int D>
 BuiltCase<D> build_case(const CaseParams& params, ParticleSet<D>& particles);
+
+// Builds the case in its dimension as a run would, only to check it (CaseError on bad geometry,
+// too many particles); returns its particles: material and all.
+struct BuildCount {
+  std::size_t material = 0, total = 0;
+};
+BuildCount check_build(const CaseParams& params);
 
 // Removes the particles of a wall group (the gate of a settled column at release).
 template <int D>

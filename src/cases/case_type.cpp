@@ -28,6 +28,24 @@ bool CaseType::reads(const std::string& key) const {
   return reads_key(keys, shared_keys, key);
 }
 
+// 0.05 L0: 2.5 mm, five grain diameters, for the shipped glass-bead columns (L0 = 5 cm), which is
+// one spacing at 20 across L0, so that the thickness is resolved at every level of a refinement
+// from there, and equal to the 2 l0 of the shipped 40 across.
+constexpr double default_front_fraction = 0.05;
+
+KeySpec front_thickness_key(const std::string& table, const std::string& what_L0) {
+  return positive_key(table + ".front_thickness", "m", std::nullopt,
+                      "h_f: the front x_f is the furthest point where the deposit's surface "
+                      "h(x) is at least this high (a physical thickness, the same at every "
+                      "spacing; below one spacing it is interpolated towards the tip)",
+                      fmt::format("{} {}", default_front_fraction, what_L0));
+}
+
+void read_front_thickness(const CaseParams& p, const std::string& table, CaseInfo& info) {
+  const std::string key = table + ".front_thickness";
+  info.front_thickness = p.given(key) ? p.number(key) : default_front_fraction * info.L0;
+}
+
 template <int D>
 int width_spacings(const CaseParams& p, double l0, const char* missing) {
   if constexpr (D == 3) {

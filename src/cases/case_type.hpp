@@ -66,6 +66,11 @@ const std::vector<const CaseType*>& case_types();
 // The case type of that name; std::logic_error where none is registered.
 const CaseType& case_type(const std::string& name);
 
+// `TABLE.front_thickness`, h_f of the front in metres; by default 0.05 L0 (docs/method.md,
+// Quantities). read_front_thickness sets info.front_thickness from it, after L0.
+KeySpec front_thickness_key(const std::string& table, const std::string& what_L0);
+void read_front_thickness(const CaseParams& p, const std::string& table, CaseInfo& info);
+
 // The lattice extent along z of a 3D case, in spacings, from tank.width (0 in 2D): a column or an
 // incline between side walls needs the width given, else it fails with `missing`.
 template <int D>

@@ -89,6 +89,7 @@ CaseExtent build_column(CaseBuild<D>& c) {
     }
   }
   column_analysis(p, info);
+  read_front_thickness(p, "column", info);
   return e;
 }
 
@@ -116,6 +117,7 @@ const CaseType& column_case() {
                    "settle_time first"),
                positive_key("column.settle_time", "s", 0.2,
                             "settling time behind the gate (initial = settled)"),
+               front_thickness_key("column", "L0"),
                list_key("column.sections", "L0", {0.5, 1.0, 2.0}, -unbounded, unbounded,
                         "x of the vertical sections for u(y), v(y) and tau_xy(y), in units of L0"),
                list_key(

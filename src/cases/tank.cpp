@@ -94,6 +94,7 @@ CaseExtent build_tank(CaseBuild<D>& c) {
       c.info.aspect_ratio = c.info.H0 / c.info.L0;
     }
   }
+  read_front_thickness(p, "tank", c.info);
   const double height = p.given("tank.height") ? p.number("tank.height") : 1.2 * e.top;
   add_tank_walls(c.particles, 0.0, nx, cells(height, l0), e.nz, p.boolean("tank.left_wall"),
                  p.boolean("tank.right_wall"), c.layers, c.wall_layers, l0);
@@ -121,6 +122,7 @@ const CaseType& tank_case() {
                  k.dimension = 3;
                  return k;
                }(),
+               front_thickness_key("tank", "of the first block's length"),
                flag_key("tank.left_wall", true, "wall at the back (x = 0)"),
                flag_key("tank.right_wall", true, "wall at the far end (x = length)"),
                list_key("block[].x", "m", {}, -unbounded, unbounded,

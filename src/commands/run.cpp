@@ -81,17 +81,12 @@ std::string join_lines(const std::vector<std::string>& v) {
 }
 
 const std::vector<std::string>& series_columns() {
-  static const std::vector<std::string> columns = {"t_s",
-                                                   "t_star",
-                                                   "dt_s",
-                                                   "ppe_iterations",
-                                                   "ppe_residual",
-                                                   "viscosity_iterations",
-                                                   "max_speed_m_s",
-                                                   "kinetic_energy",
-                                                   "front_m",
-                                                   "height_m",
-                                                   "surface_particles"};
+  static const std::vector<std::string> columns = {"t_s",           "t_star",
+                                                   "dt_s",          "ppe_iterations",
+                                                   "ppe_residual",  "viscosity_iterations",
+                                                   "max_speed_m_s", "kinetic_energy",
+                                                   "front_m",       "tip_m",
+                                                   "height_m",      "surface_particles"};
   return columns;
 }
 
@@ -120,6 +115,11 @@ class CaseRun {
     progress_.say(fmt::format("granmps: {} ({}D, {} particles, l0 = {} m, {} thread{}) -> {}",
                               info_.name, D, ps_.size(), info_.spacing, threads_,
                               threads_ == 1 ? "" : "s", dir_.string()));
+    if (front_below_spacing())
+      progress_.warn(fmt::format(
+          "the front thickness h_f = {} m is below the spacing l0 = {} m: the front is "
+          "interpolated between the last bin centre and the tip (docs/method.md, Quantities)",
+          info_.front_thickness, info_.spacing));
     st_.next_output = info_.output_interval;
     if (resume)
       continue_from(*resume);
@@ -218,6 +218,9 @@ class CaseRun {
   }
 
   bool column() const { return info_.type == "column"; }
+  bool front_below_spacing() const {
+    return info_.front_thickness > 0.0 && info_.front_thickness < info_.spacing;
+  }
 
   // Land exactly on output times and on the end time by splitting what remains into equal steps
   // no longer than the stable one: the step then changes smoothly. A single short landing step
@@ -327,7 +330,7 @@ class CaseRun {
     const StepStats& s = solver_.last_stats();
     series_->row({solver_.time(), solver_.time() / t_ref_, dt_used, double(s.ppe_iterations),
                   s.ppe_residual, double(s.viscosity_iterations), fm_.max_speed, fm_.kinetic_energy,
-                  fm_.front, fm_.height, double(s.surface_particles)});
+                  fm_.front, fm_.tip, fm_.height, double(s.surface_particles)});
     ++st_.series_rows;
   }
 
@@ -420,6 +423,15 @@ class CaseRun {
     phases["step_backup"] = st_.phase_seconds[phase_count + 1];
     j["phase_wall_seconds"] = phases;
     j["front_m"] = fm_.front;
+    j["tip_m"] = fm_.tip;
+    if (info_.front_thickness > 0.0) {
+      j["front_thickness_m"] = info_.front_thickness;
+      j["front_definition"] =
+          "front_m: the furthest point where the surface h(x) is at least front_thickness_m "
+          "high; tip_m: the leading edge of the deposit's furthest particle (docs/method.md, "
+          "Quantities)";
+      j["front_interpolated_below_spacing"] = front_below_spacing();
+    }
     j["height_m"] = fm_.height;
     j["kinetic_energy"] = fm_.kinetic_energy;
     j["kinetic_energy_unit"] = D == 2 ? "J/m" : "J";
@@ -435,6 +447,7 @@ class CaseRun {
       j["H0_m"] = info_.H0;
       j["symmetric"] = info_.symmetric;
       j["runout"] = (fm_.front - info_.L0) / info_.L0;
+      j["tip_runout"] = (fm_.tip - info_.L0) / info_.L0;
       j["final_height_m"] = fm_.height;
       j["final_height_over_L0"] = fm_.height / info_.L0;
       const double ts = st_.stop.stop;

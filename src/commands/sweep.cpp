@@ -40,19 +40,19 @@ std::string file_safe(const std::string& v) {
   return s;
 }
 
-// Runs granmps run for every value, `jobs` at a time with threads_each threads each; returns
-// their exit statuses.
-std::vector<int> run_variants(const SweepOptions& opt, const std::string& key,
-                              const std::vector<std::string>& values,
+}  // namespace
+
+std::vector<int> run_variants(const std::string& case_file, const std::vector<std::string>& sets,
+                              const std::string& key, const std::vector<std::string>& values,
                               const std::vector<fs::path>& run_dirs, int jobs, int threads_each) {
   std::map<pid_t, std::size_t> running;
   std::vector<int> status(values.size(), -1);
   std::size_t next = 0;
   const auto start = [&](std::size_t i) {
     std::vector<std::string> args = {
-        self_executable(),    "run",     opt.case_file, "--out",
-        run_dirs[i].string(), "--quiet", "--threads",   std::to_string(threads_each)};
-    for (const auto& s : opt.sets) {
+        self_executable(),    "run",     case_file,   "--out",
+        run_dirs[i].string(), "--quiet", "--threads", std::to_string(threads_each)};
+    for (const auto& s : sets) {
       args.push_back("--set");
       args.push_back(s);
     }
@@ -71,6 +71,18 @@ std::vector<int> run_variants(const SweepOptions& opt, const std::string& key,
   }
   return status;
 }
+
+void prepare_runs_directory(const fs::path& dir, bool force, const char* what) {
+  if (fs::exists(dir) && !fs::is_empty(dir)) {
+    if (!force)
+      throw std::runtime_error(fmt::format(
+          "{}: the {} directory exists; pass --force to overwrite it", dir.string(), what));
+    fs::remove_all(dir);
+  }
+  fs::create_directories(dir);
+}
+
+namespace {
 
 // The table: the varied value, then the key results of every run, on stdout and in
 // dir/sweep.csv, with a plot against aspect ratio when every run is a column. Returns whether
@@ -142,13 +154,7 @@ int run_sweep(const SweepOptions& opt) {
   const fs::path dir = opt.out_dir.empty()
                            ? fs::path(default_run_dir(variants[0]).string() + "_sweep")
                            : fs::path(opt.out_dir);
-  if (fs::exists(dir) && !fs::is_empty(dir)) {
-    if (!opt.force)
-      throw std::runtime_error(fmt::format(
-          "{}: the sweep directory exists; pass --force to overwrite it", dir.string()));
-    fs::remove_all(dir);
-  }
-  fs::create_directories(dir);
+  prepare_runs_directory(dir, opt.force, "sweep");
 
   const int budget = opt.threads > 0 ? opt.threads : omp_get_num_procs();
   const int jobs = std::max(1, std::min<int>(opt.jobs, static_cast<int>(values.size())));
@@ -161,7 +167,8 @@ int run_sweep(const SweepOptions& opt) {
 
   std::vector<fs::path> run_dirs;
   for (const auto& v : values) run_dirs.push_back(dir / file_safe(fmt::format("{}={}", key, v)));
-  const std::vector<int> status = run_variants(opt, key, values, run_dirs, jobs, threads_each);
+  const std::vector<int> status =
+      run_variants(opt.case_file, opt.sets, key, values, run_dirs, jobs, threads_each);
   return write_table(dir, key, values, run_dirs, status) ? exit_ok : exit_numerical;
 }
 

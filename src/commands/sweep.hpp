@@ -2,6 +2,7 @@
 // within the thread budget, then a table across them (and, for column cases, runout and final
 // height against aspect ratio with Lube et al.'s laws).
 #pragma once
+#include <filesystem>
 #include <string>
 #include <vector>
 
@@ -16,6 +17,18 @@ struct SweepOptions {
   int jobs = 1;                   // runs side by side
   bool force = false;
 };
+
+// Runs `granmps run CASE --set SETS... --set key=value` for every value into run_dirs, `jobs` at
+// a time with threads_each threads each, printing a line on stderr as each starts and finishes
+// (sweep's and converge's progress); returns their exit statuses.
+std::vector<int> run_variants(const std::string& case_file, const std::vector<std::string>& sets,
+                              const std::string& key, const std::vector<std::string>& values,
+                              const std::vector<std::filesystem::path>& run_dirs, int jobs,
+                              int threads_each);
+
+// Creates dir for a set of runs; an existing non-empty one is removed with `force`, else it is
+// an error naming `what` and --force.
+void prepare_runs_directory(const std::filesystem::path& dir, bool force, const char* what);
 
 // Validates every variant before it starts one (a bad value is CaseError with nothing written);
 // returns the exit code: 0 when every run completed.

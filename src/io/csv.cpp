@@ -1,5 +1,7 @@
 #include "io/csv.hpp"
 
+#include <algorithm>
+#include <cmath>
 #include <iterator>
 #include <sstream>
 #include <stdexcept>
@@ -75,6 +77,59 @@ void CsvWriter::row(const std::vector<double>& values) {
 
 void CsvWriter::check_stream() const {
   if (!out_) throw std::runtime_error("cannot write " + file_.string());
+}
+
+bool CsvTable::has(const std::string& name) const {
+  return std::find(names.begin(), names.end(), name) != names.end();
+}
+
+const std::vector<double>& CsvTable::operator[](const std::string& name) const {
+  for (std::size_t c = 0; c < names.size(); ++c)
+    if (names[c] == name) return columns[c];
+  throw std::runtime_error("no column " + name);
+}
+
+CsvTable parse_csv(const std::string& text, const std::string& origin) {
+  CsvTable t;
+  std::istringstream in(text);
+  std::string line;
+  while (std::getline(in, line)) {
+    if (line.empty() || line[0] == '#') continue;
+    std::vector<std::string> cells;
+    std::istringstream ls(line);
+    for (std::string cell; std::getline(ls, cell, ',');) cells.push_back(cell);
+    if (line.back() == ',') cells.emplace_back();  // getline drops a last empty cell
+    if (t.names.empty()) {
+      t.names = cells;
+      t.columns.resize(cells.size());
+      continue;
+    }
+    if (cells.size() != t.names.size())
+      throw std::runtime_error(origin + ": a row has " + std::to_string(cells.size()) +
+                               " cells, the header " + std::to_string(t.names.size()));
+    // A cell that is not a number (a status word) reads as NaN; a number must be whole.
+    for (std::size_t c = 0; c < cells.size(); ++c) {
+      std::size_t used = 0;
+      double v = std::nan("");
+      try {
+        v = std::stod(cells[c], &used);
+      } catch (const std::invalid_argument&) {
+        used = cells[c].size();
+      }
+      if (used != cells[c].size())
+        throw std::runtime_error(origin + ": cell '" + cells[c] + "' is a cut number");
+      t.columns[c].push_back(v);
+    }
+  }
+  return t;
+}
+
+CsvTable read_csv(const std::filesystem::path& file) {
+  std::ifstream in(file, std::ios::binary);
+  if (!in) throw std::runtime_error(file.string() + ": cannot be read");
+  std::ostringstream s;
+  s << in.rdbuf();
+  return parse_csv(s.str(), file.string());
 }
 
 }  // namespace granmps

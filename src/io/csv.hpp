@@ -8,6 +8,23 @@
 
 namespace granmps {
 
+// A CSV file read back: the header's names and a column of numbers for each; a cell that is not
+// a number (a status word) reads as NaN; lines that start with '#' are comments.
+struct CsvTable {
+  std::vector<std::string> names;
+  std::vector<std::vector<double>> columns;
+
+  std::size_t rows() const { return columns.empty() ? 0 : columns[0].size(); }
+  bool has(const std::string& name) const;
+  // Throws std::runtime_error naming the column where the table has none of that name.
+  const std::vector<double>& operator[](const std::string& name) const;
+};
+
+// Parses CSV text; `origin` names it in the std::runtime_error of a ragged row or a cut number.
+CsvTable parse_csv(const std::string& text, const std::string& origin);
+// Reads and parses a CSV file (std::runtime_error naming it when it cannot be read).
+CsvTable read_csv(const std::filesystem::path& file);
+
 class CsvWriter {
  public:
   // Creates (truncates) the file and writes the header line. Throws std::runtime_error naming the

@@ -52,6 +52,10 @@ int plot_sweep(const fs::path& table_csv, const fs::path& out_png) {
   return run_script(plot_script, {"--sweep", table_csv.string(), "--output", out_png.string()});
 }
 
+int plot_convergence(const fs::path& table_csv, const fs::path& out_png) {
+  return run_script(plot_script, {"--converge", table_csv.string(), "--output", out_png.string()});
+}
+
 int run_validation(bool quick) {
   // The script runs this very executable on the validation cases.
   ::setenv("GRANMPS_EXE", self_executable().c_str(), 1);

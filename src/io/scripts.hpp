@@ -19,6 +19,12 @@ int plot_run(const std::filesystem::path& run_dir);
 // final_height_over_L0. Returns as plot_run.
 int plot_sweep(const std::filesystem::path& table_csv, const std::filesystem::path& out_png);
 
+// Runs scripts/plot_run.py --converge TABLE --output PNG: the figures of a convergence study
+// against the number of particles across L0, with the Richardson estimates, and the front
+// histories and final surfaces of its levels (the level_K run directories beside the table).
+// Returns as plot_run.
+int plot_convergence(const std::filesystem::path& table_csv, const std::filesystem::path& out_png);
+
 // `granmps validate [--quick]`: runs scripts/validate.py with this executable; it prints a table
 // of result against reference and exits 0 when every row holds.
 int run_validation(bool quick);

@@ -1,0 +1,286 @@
+#include "commands/converge.hpp"
+
+#include <fmt/format.h>
+#include <omp.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <limits>
+#include <nlohmann/json.hpp>
+#include <stdexcept>
+
+#include "cases/builder.hpp"
+#include "cases/params.hpp"
+#include "commands/run.hpp"
+#include "commands/sweep.hpp"
+#include "core/exit_codes.hpp"
+#include "core/interpolate.hpp"
+#include "io/atomic_file.hpp"
+#include "io/csv.hpp"
+#include "io/scripts.hpp"
+
+namespace granmps {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+constexpr double nan = std::numeric_limits<double>::quiet_NaN();
+
+// What one level's run left, in the units of the table: lengths in L0, times in sqrt(H0/g).
+struct Level {
+  double spacing = 0.0;  // m
+  double across = 0.0;   // L0 / l0
+  std::size_t material = 0;
+  std::string status = "no summary";
+  double runout = nan, tip_runout = nan, height = nan, stop = nan, wall = nan;
+  CsvTable series;   // t_s, front_m, ...
+  CsvTable surface;  // the final h(x): x_m, h_m (columns only)
+  double L0 = nan, H0 = nan;
+};
+
+Level read_level(const fs::path& dir, double spacing, std::size_t material) {
+  Level lv;
+  lv.spacing = spacing;
+  lv.material = material;
+  nlohmann::json s;
+  try {
+    s = nlohmann::json::parse(read_file(dir / "summary.json"));
+    lv.series = read_csv(dir / "timeseries.csv");
+  } catch (const std::exception&) {
+    return lv;
+  }
+  const auto number = [&](const char* key) {
+    return s.contains(key) && s[key].is_number() ? s[key].get<double>() : nan;
+  };
+  lv.status = s.value("status", "?");
+  lv.L0 = s.contains("L0_m") ? number("L0_m") : number("column_width_m");
+  lv.H0 = s.contains("H0_m") ? number("H0_m") : number("column_height_m");
+  lv.across = lv.L0 / spacing;
+  lv.runout = (number("front_m") - lv.L0) / lv.L0;
+  lv.tip_runout = (number("tip_m") - lv.L0) / lv.L0;
+  lv.height = number("height_m") / lv.L0;
+  lv.stop = number("stop_time_star");
+  lv.wall = number("wall_seconds");
+  if (fs::is_directory(dir / "surface")) {
+    std::vector<fs::path> files;
+    for (const auto& e : fs::directory_iterator(dir / "surface")) files.push_back(e.path());
+    std::sort(files.begin(), files.end());
+    if (!files.empty()) lv.surface = read_csv(files.back());
+  }
+  return lv;
+}
+
+// The mean over time of |x_f,fine(t) - x_f,coarse(t)| / L0, on the finer level's rows up to
+// the shorter run's end (trapezoidal).
+double front_distance(const Level& coarse, const Level& fine) {
+  if (coarse.series.rows() < 2 || fine.series.rows() < 2) return nan;
+  const auto &tc = coarse.series["t_s"], &fc = coarse.series["front_m"];
+  const auto &tf = fine.series["t_s"], &ff = fine.series["front_m"];
+  const double end = std::min(tc.back(), tf.back());
+  double sum = 0.0, prev_t = 0.0, prev_d = 0.0;
+  bool first = true;
+  for (std::size_t i = 0; i < tf.size() && tf[i] <= end; ++i) {
+    const double d = std::abs(ff[i] - interpolate(tc, fc, tf[i])) / fine.L0;
+    if (!first) sum += 0.5 * (d + prev_d) * (tf[i] - prev_t);
+    first = false;
+    prev_t = tf[i];
+    prev_d = d;
+  }
+  return end > 0.0 ? sum / end : nan;
+}
+
+// h(x) of a final surface, linear between its bins and zero outside them.
+double surface_at(const CsvTable& s, double x) {
+  const auto &xs = s["x_m"], &hs = s["h_m"];
+  if (xs.empty() || x < xs.front() || x > xs.back()) return 0.0;
+  return interpolate(xs, hs, x);
+}
+
+// The integral of |h_fine - h_coarse| dx over the final surfaces, over the deposit's area
+// L0 H0: the fraction of the deposit that lies elsewhere.
+double surface_distance(const Level& coarse, const Level& fine) {
+  if (coarse.surface.rows() < 2 || fine.surface.rows() < 2) return nan;
+  const double lo = std::min(coarse.surface["x_m"].front(), fine.surface["x_m"].front());
+  const double hi = std::max(coarse.surface["x_m"].back(), fine.surface["x_m"].back());
+  const double dx = 0.25 * fine.spacing;
+  double sum = 0.0;
+  for (double x = lo; x <= hi; x += dx)
+    sum += std::abs(surface_at(fine.surface, x) - surface_at(coarse.surface, x)) * dx;
+  return sum / (fine.L0 * fine.H0);
+}
+
+// Observed order and Richardson estimate of q from its last three levels (ratio r between
+// spacings), where the differences keep their sign and shrink; NaN otherwise.
+struct Extrapolation {
+  double order = nan, estimate = nan;
+};
+Extrapolation richardson(double q0, double q1, double q2, double r) {
+  const double e1 = q1 - q0, e2 = q2 - q1;
+  Extrapolation x;
+  if (!(e1 * e2 > 0.0) || !(std::abs(e2) < std::abs(e1))) return x;
+  x.order = std::log(e1 / e2) / std::log(r);
+  x.estimate = q2 + e2 / (std::pow(r, x.order) - 1.0);
+  return x;
+}
+
+// The order at which a sequence of distances between successive levels falls.
+double distance_order(double d1, double d2, double r) {
+  return d1 > 0.0 && d2 > 0.0 && d2 < d1 ? std::log(d1 / d2) / std::log(r) : nan;
+}
+
+double change(double now, double before) {
+  return (now - before) / before;
+}
+
+std::string cell(double v) {
+  return std::isnan(v) ? "" : fmt::format("{}", v);
+}
+std::string shown(double v, const char* f = "{:.4g}") {
+  return std::isnan(v) ? "-" : fmt::format(fmt::runtime(f), v);
+}
+
+const std::vector<std::string> columns = {"level",
+                                          "spacing_m",
+                                          "across_L0",
+                                          "material_particles",
+                                          "runout",
+                                          "tip_runout",
+                                          "final_height_over_L0",
+                                          "stop_time_star",
+                                          "runout_change",
+                                          "height_change",
+                                          "front_l1",
+                                          "surface_l1",
+                                          "wall_seconds"};
+
+// Prints and writes the table; returns whether every level completed.
+bool write_table(const fs::path& dir, const std::vector<Level>& lv, double ratio) {
+  const std::size_t n = lv.size();
+  std::vector<std::vector<std::string>> rows;
+  bool all_ok = true;
+  for (std::size_t k = 0; k < n; ++k) {
+    const Level& L = lv[k];
+    all_ok = all_ok && L.status == "completed";
+    const Level* prev = k > 0 ? &lv[k - 1] : nullptr;
+    rows.push_back({std::to_string(k), cell(L.spacing), cell(L.across), std::to_string(L.material),
+                    cell(L.runout), cell(L.tip_runout), cell(L.height), cell(L.stop),
+                    prev ? cell(change(L.runout, prev->runout)) : "",
+                    prev ? cell(change(L.height, prev->height)) : "",
+                    prev ? cell(front_distance(*prev, L)) : "",
+                    prev ? cell(surface_distance(*prev, L)) : "", cell(L.wall)});
+  }
+  std::vector<std::string> order(columns.size()), estimate(columns.size());
+  order[0] = "observed_order";
+  estimate[0] = "richardson";
+  if (n >= 3) {
+    const auto fill = [&](std::size_t col, auto get) {
+      const Extrapolation x = richardson(get(lv[n - 3]), get(lv[n - 2]), get(lv[n - 1]), ratio);
+      order[col] = cell(x.order);
+      estimate[col] = cell(x.estimate);
+    };
+    fill(4, [](const Level& L) { return L.runout; });
+    fill(5, [](const Level& L) { return L.tip_runout; });
+    fill(6, [](const Level& L) { return L.height; });
+    fill(7, [](const Level& L) { return L.stop; });
+    order[10] = cell(distance_order(front_distance(lv[n - 3], lv[n - 2]),
+                                    front_distance(lv[n - 2], lv[n - 1]), ratio));
+    order[11] = cell(distance_order(surface_distance(lv[n - 3], lv[n - 2]),
+                                    surface_distance(lv[n - 2], lv[n - 1]), ratio));
+  }
+  rows.push_back(order);
+  rows.push_back(estimate);
+
+  std::string csv;
+  for (std::size_t c = 0; c < columns.size(); ++c) csv += (c ? "," : "") + columns[c];
+  csv += "\n";
+  for (const auto& r : rows) {
+    for (std::size_t c = 0; c < r.size(); ++c) csv += (c ? "," : "") + r[c];
+    csv += "\n";
+  }
+  write_text_atomically(dir / "converge.csv", csv);
+
+  fmt::print("{:>14} {:>10} {:>9} {:>8} {:>10} {:>8} {:>8} {:>9} {:>8} {:>9} {:>10} {:>9}\n",
+             "level", "l0 (m)", "across", "runout", "tip", "H_inf", "stop", "d runout", "d H_inf",
+             "L1 front", "L1 surface", "wall (s)");
+  for (const auto& r : rows) {
+    const auto num = [&](std::size_t c, const char* f = "{:.4g}") {
+      return r[c].empty() ? std::string("-") : shown(std::stod(r[c]), f);
+    };
+    const auto pct = [&](std::size_t c) {
+      return r[c].empty() ? std::string("-") : fmt::format("{:+.2f}%", 100.0 * std::stod(r[c]));
+    };
+    const bool level = std::isdigit(static_cast<unsigned char>(r[0][0]));
+    fmt::print("{:>14} {:>10} {:>9} {:>8} {:>10} {:>8} {:>8} {:>9} {:>8} {:>9} {:>10} {:>9}\n",
+               r[0], num(1), num(2, "{:.1f}"), num(4), num(5), num(6), num(7), level ? pct(8) : "-",
+               level ? pct(9) : "-", num(10), num(11), num(12, "{:.1f}"));
+  }
+  fmt::print(
+      "runout = (x_f - L0)/L0 at the end, x_f where the surface is front_thickness high; tip = "
+      "the same for the furthest particle; H_inf in L0; stop in sqrt(H0/g); d: change from the "
+      "previous level; L1 front: time mean of |x_f - x_f,previous| / L0; L1 surface: integral of "
+      "|h - h_previous| dx / (L0 H0), final surfaces; observed order and Richardson estimate from "
+      "the last three levels where they are monotone (- where not).\n");
+  fmt::print("table: {}\n", (dir / "converge.csv").string());
+  std::fflush(stdout);
+  if (plot_convergence(dir / "converge.csv", dir / "converge.png") == 0)
+    fmt::print("plot: {}\n", (dir / "converge.png").string());
+  return all_ok;
+}
+
+}  // namespace
+
+int run_converge(const ConvergeOptions& opt) {
+  if (opt.levels < 2)
+    throw CaseError(fmt::format("--levels {}: a convergence study needs at least 2", opt.levels));
+  if (!(opt.ratio > 1.0))
+    throw CaseError(fmt::format("--ratio {}: the refinement ratio must exceed 1", opt.ratio));
+  const CaseParams base = parse_case(opt.case_file, opt.sets);
+  const std::string type = base.string("case.type");
+  if (type != "column" && type != "tank")
+    throw CaseError(fmt::format(
+        "{}: case.type = \"{}\": converge compares fronts and heights, of a column or tank case",
+        opt.case_file, type));
+  const double l0 = base.number("numerics.spacing");
+
+  // Every level must be a valid case, geometry included, before any run starts.
+  std::vector<std::string> spacings;
+  std::vector<BuildCount> counts;
+  for (int k = 0; k < opt.levels; ++k) {
+    spacings.push_back(fmt::format("{}", l0 / std::pow(opt.ratio, k)));  // shortest exact
+    std::vector<std::string> sets = opt.sets;
+    sets.push_back("numerics.spacing=" + spacings.back());
+    try {
+      counts.push_back(check_build(parse_case(opt.case_file, sets)));
+    } catch (const CaseError& e) {
+      throw CaseError(
+          fmt::format("level {} (numerics.spacing = {} m): {}", k, spacings.back(), e.what()));
+    }
+  }
+  const fs::path dir = opt.out_dir.empty() ? fs::path(default_run_dir(base).string() + "_converge")
+                                           : fs::path(opt.out_dir);
+  prepare_runs_directory(dir, opt.force, "convergence");
+  const int threads = opt.threads > 0 ? opt.threads : omp_get_num_procs();
+  fmt::print(stderr, "granmps converge: {} levels of {}, spacing ratio {}, {} thread{} -> {}\n",
+             opt.levels, opt.case_file, opt.ratio, threads, threads == 1 ? "" : "s", dir.string());
+  std::vector<fs::path> run_dirs;
+  for (int k = 0; k < opt.levels; ++k) {
+    run_dirs.push_back(dir / fmt::format("level_{}", k));
+    fmt::print(stderr, "  level {}: l0 = {} m, {} material particles ({} in all)\n", k,
+               spacings[static_cast<std::size_t>(k)], counts[static_cast<std::size_t>(k)].material,
+               counts[static_cast<std::size_t>(k)].total);
+  }
+  const std::vector<int> status =
+      run_variants(opt.case_file, opt.sets, "numerics.spacing", spacings, run_dirs, 1, threads);
+  std::vector<Level> levels;
+  bool all_ran = true;
+  for (std::size_t k = 0; k < run_dirs.size(); ++k) {
+    levels.push_back(read_level(run_dirs[k], std::stod(spacings[k]), counts[k].material));
+    all_ran = all_ran && status[k] == 0;
+  }
+  return write_table(dir, levels, opt.ratio) && all_ran ? exit_ok : exit_numerical;
+}
+
+}  // namespace granmps

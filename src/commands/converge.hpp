@@ -1,0 +1,26 @@
+// `granmps converge CASE [--levels N] [--ratio R]`: the case at spacings l0, l0/R, l0/R^2, ...,
+// then a table of the figures a user reads (runout, final height, stop time), their change from
+// level to level, the L1 distances between successive front histories and final surfaces, the
+// observed order and a Richardson estimate where the sequence is monotone (docs/method.md,
+// Convergence), in converge.csv and converge.png.
+#pragma once
+#include <string>
+#include <vector>
+
+namespace granmps {
+
+struct ConvergeOptions {
+  std::string case_file;
+  int levels = 3;
+  double ratio = 2.0;
+  std::vector<std::string> sets;  // overrides applied to every level
+  std::string out_dir;            // empty: runs/<case name>_converge
+  int threads = 0;                // 0: all cores
+  bool force = false;
+};
+
+// Checks every level (keys and geometry) before the first runs: a bad one is CaseError with
+// nothing written. Returns the exit code: 0 when every level completed.
+int run_converge(const ConvergeOptions& options);
+
+}  // namespace granmps
