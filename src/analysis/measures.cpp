@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <iterator>
 #include <vector>
 
 namespace granmps {
@@ -59,13 +60,17 @@ SurfaceProfile surface_profile(const ParticleSet<D>& ps, double x_lo, double x_h
   // What stands is found in the window of the bin and its two neighbours (three spacings wide),
   // so that the disorder of a deposit, which leaves vertical gaps in a bin one spacing wide, does
   // not cut it; the bin's top is its highest particle below that.
-  std::vector<double> window;
+  std::vector<double> pair, window;  // the sorted heights of two bins, then of three
   for (std::size_t b = 0; b < bins; ++b) {
     if (s.count[b] == 0) continue;
+    const auto [lo_first, lo_last] = segment(b > 0 ? b - 1 : b);
+    const auto [hi_first, hi_last] = segment(b + 1 < bins ? b + 1 : b);
+    pair.clear();
     window.clear();
-    for (std::size_t w = b > 0 ? b - 1 : 0; w <= std::min(b + 1, bins - 1); ++w)
-      window.insert(window.end(), segment(w).first, segment(w).second);
-    std::sort(window.begin(), window.end());
+    std::merge(lo_first, b > 0 ? lo_last : lo_first, hi_first, b + 1 < bins ? hi_last : hi_first,
+               std::back_inserter(pair));
+    std::merge(pair.begin(), pair.end(), segment(b).first, segment(b).second,
+               std::back_inserter(window));
     const double standing = standing_height(window.begin(), window.end(), l0);
     const auto [first, last] = segment(b);
     const auto below = std::upper_bound(first, last, standing);

@@ -44,6 +44,8 @@ KeySpec front_thickness_key(const std::string& table, const std::string& what_L0
 void read_front_thickness(const CaseParams& p, const std::string& table, CaseInfo& info) {
   const std::string key = table + ".front_thickness";
   info.front_thickness = p.given(key) ? p.number(key) : default_front_fraction * info.L0;
+  if (info.front_thickness >= info.H0)
+    p.fail(key, fmt::format("must be below the height of the material, {} m", info.H0));
 }
 
 template <int D>

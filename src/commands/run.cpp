@@ -117,7 +117,7 @@ class CaseRun {
                               threads_ == 1 ? "" : "s", dir_.string()));
     if (front_below_spacing())
       progress_.warn(fmt::format(
-          "the front thickness h_f = {} m is below the spacing l0 = {} m: the front is "
+          "the front thickness h_f = {:.4g} m is below the spacing l0 = {:.4g} m: the front is "
           "interpolated between the last bin centre and the tip (docs/method.md, Quantities)",
           info_.front_thickness, info_.spacing));
     st_.next_output = info_.output_interval;
@@ -376,6 +376,15 @@ class CaseRun {
                               : signal != 0     ? "INTERRUPTED"
                                                 : "done",
                               st_.steps, solver_.time(), wall, (dir_ / "summary.json").string()));
+    if (column())
+      progress_.say(fmt::format(
+          "runout (x_f - L0)/L0 = {:.3f} (x_f where the surface is {:.4g} m high), tip {:.3f}; "
+          "H_inf/L0 = {:.3f}; stop at t/sqrt(H0/g) = {}",
+          j["runout"].get<double>(), info_.front_thickness, j["tip_runout"].get<double>(),
+          j["final_height_over_L0"].get<double>(),
+          j["stop_time_star"].is_null()
+              ? std::string("- (still moving)")
+              : fmt::format("{:.2f}", j["stop_time_star"].get<double>())));
     if (!failure_.empty())
       throw StepFailure(failure_ + " (last good state in " + (dir_ / "failed_state.vtu").string() +
                         "; continue with granmps run --restart " + dir_.string() +
