@@ -17,7 +17,7 @@ ctest --preset release --output-on-failure -j2
 # run with leak detection off, everything else with it on.
 cmake --preset asan
 cmake --build --preset asan -j2
-whole_runs='*Validation*:Reliability.*:Retry.Absurd*:Retry.StepThat*:Commands.Sweep*'
+whole_runs='*Validation*:Reliability.*:Retry.Absurd*:Retry.StepThat*:Commands.Sweep*:Commands.ConvergeWrites*'
 uses_mpi='*Ppe.Every*:*Ppe.WarmStart*:*Ppe.Prepared*'
 export UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 OMP_NUM_THREADS=2
 ASAN_OPTIONS=detect_leaks=1 build/asan/granmps_tests --gtest_brief=1 \
