@@ -39,6 +39,7 @@ except ImportError as missing:
 SCRIPT_DIR = Path(__file__).resolve().parent
 MARTIN_MOYCE_FRONT = "martin_moyce_1952_front.csv"
 MARTIN_MOYCE_HEIGHT = "martin_moyce_1952_height.csv"
+LOBOVSKY_FRONT = "lobovsky2014_front_H600.csv"
 # Our summary's stop time: kinetic energy below this fraction of its peak.
 STOP_FRACTION = "10⁻³"
 
@@ -161,8 +162,13 @@ def plot_front_height(run_dir, summary, series, reference_dir, out):
     a, h0 = number_in(summary, "column_width_m"), number_in(summary, "column_height_m")
     fig, (ax_f, ax_h) = plt.subplots(2, 1, sharex=True, figsize=(8, 7), constrained_layout=True)
     name = summary.get("case", run_dir.name)
+    h_f = number_in(summary, "front_thickness_m")
+    front_label = f"front: surface {h_f * 1e3:.3g} mm high" if h_f else "front"
+    tip = series.get("tip_m")
     if kind == "column" and L0 and H0 and number_in(summary, "time_unit_s"):
-        ax_f.plot(t, (front - L0) / L0, label="granmps")
+        ax_f.plot(t, (front - L0) / L0, label=front_label)
+        if tip is not None:
+            ax_f.plot(t, (tip - L0) / L0, ":", label="tip (furthest particle)")
         ax_f.set_ylabel("runout (x_f − L₀) / L₀ (-)")
         ax_h.plot(t, height / L0, label="granmps")
         ax_h.set_ylabel("H / L₀ (-)")
@@ -173,14 +179,21 @@ def plot_front_height(run_dir, summary, series, reference_dir, out):
                            label=f"stop (E_k < {STOP_FRACTION} of peak)")
         title = f"{name}: granular column collapse, a = H₀/L₀ = {H0 / L0:.3g}"
     elif kind == "tank" and a and h0:
-        ax_f.plot(t, front / a, label="granmps")
+        ax_f.plot(t, front / a, label=front_label)
+        if tip is not None:
+            ax_f.plot(t, tip / a, ":", label="wave tip (furthest particle)")
         ax_f.set_ylabel("Z = x_f / a (-)")
         ax_h.plot(t, height / h0, label="granmps")
         ax_h.set_ylabel("H / H₀ at the back wall (-)")
-        ref = load_reference(reference_dir, MARTIN_MOYCE_FRONT)
-        if ref is not None:
+        square = abs(h0 / a - 1.0) < 0.05  # Lobovsky et al.'s column (n^2 = 1), else n^2 = 2
+        ref = load_reference(reference_dir, LOBOVSKY_FRONT if square else MARTIN_MOYCE_FRONT)
+        if ref is not None and square:
+            # Their t* = t √(g/H) is T / √2 on this axis; Z = x/H from the back wall.
+            ax_f.plot(ref["t_star"] * math.sqrt(2.0), ref["Z"], "o", mfc="none",
+                      label="Lobovsky et al. (2014), wave tip")
+        elif ref is not None:
             ax_f.plot(ref["T"], ref["Z"], "o", mfc="none", label="Martin & Moyce (1952)")
-        ref = load_reference(reference_dir, MARTIN_MOYCE_HEIGHT)
+        ref = None if square else load_reference(reference_dir, MARTIN_MOYCE_HEIGHT)
         if ref is not None:
             # Their height is tabled against τ = t √(g/a) = T / √2.
             ax_h.plot(ref["tau"] * math.sqrt(2.0), ref["eta"], "o", mfc="none",
