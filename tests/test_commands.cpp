@@ -8,6 +8,7 @@
 #include <fmt/format.h>
 
 #include "commands/bench.hpp"
+#include "commands/converge.hpp"
 #include "run_helpers.hpp"
 
 namespace granmps {
@@ -116,6 +117,18 @@ TEST(Commands, ConvergeWritesTheTableAndThePlot) {
   EXPECT_TRUE(std::isnan(t["runout"][2]));  // two levels give no order
   EXPECT_GT(fs::file_size(dir / "converge.png"), 10000u);
   fs::remove_all(dir);
+}
+
+// Richardson extrapolation on a figure with a known error, q = 2 + 0.3 l0^1.5 at l0 = 1, 1/2,
+// 1/4: the observed order is 1.5 and the estimate 2, to round-off; a sequence whose differences
+// change sign or grow gives none.
+TEST(Commands, RichardsonRecoversAKnownOrder) {
+  const auto q = [](double l0) { return 2.0 + 0.3 * std::pow(l0, 1.5); };
+  const Extrapolation x = richardson(q(1.0), q(0.5), q(0.25), 2.0);
+  EXPECT_NEAR(x.order, 1.5, 1e-12);
+  EXPECT_NEAR(x.estimate, 2.0, 1e-12);
+  EXPECT_TRUE(std::isnan(richardson(1.0, 0.9, 1.0, 2.0).order));     // not monotone
+  EXPECT_TRUE(std::isnan(richardson(1.0, 1.1, 1.3, 2.0).estimate));  // diverging
 }
 
 // Every level is checked before the first runs: 1.61 m is no whole number of spacings at the

@@ -112,20 +112,6 @@ double surface_distance(const Level& coarse, const Level& fine) {
   return sum / (fine.L0 * fine.H0);
 }
 
-// Observed order and Richardson estimate of q from its last three levels (ratio r between
-// spacings), where the differences keep their sign and shrink; NaN otherwise.
-struct Extrapolation {
-  double order = nan, estimate = nan;
-};
-Extrapolation richardson(double q0, double q1, double q2, double r) {
-  const double e1 = q1 - q0, e2 = q2 - q1;
-  Extrapolation x;
-  if (!(e1 * e2 > 0.0) || !(std::abs(e2) < std::abs(e1))) return x;
-  x.order = std::log(e1 / e2) / std::log(r);
-  x.estimate = q2 + e2 / (std::pow(r, x.order) - 1.0);
-  return x;
-}
-
 // The order at which a sequence of distances between successive levels falls.
 double distance_order(double d1, double d2, double r) {
   return d1 > 0.0 && d2 > 0.0 && d2 < d1 ? std::log(d1 / d2) / std::log(r) : nan;
@@ -231,6 +217,15 @@ bool write_table(const fs::path& dir, const std::vector<Level>& lv, double ratio
 }
 
 }  // namespace
+
+Extrapolation richardson(double q0, double q1, double q2, double r) {
+  const double e1 = q1 - q0, e2 = q2 - q1;
+  Extrapolation x;
+  if (!(e1 * e2 > 0.0) || !(std::abs(e2) < std::abs(e1))) return x;
+  x.order = std::log(e1 / e2) / std::log(r);
+  x.estimate = q2 + e2 / (std::pow(r, x.order) - 1.0);
+  return x;
+}
 
 int run_converge(const ConvergeOptions& opt) {
   if (opt.levels < 2)

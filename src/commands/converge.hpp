@@ -4,6 +4,7 @@
 // observed order and a Richardson estimate where the sequence is monotone (docs/method.md,
 // Convergence), in converge.csv and converge.png.
 #pragma once
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -18,6 +19,15 @@ struct ConvergeOptions {
   int threads = 0;                // 0: all cores
   bool force = false;
 };
+
+// The observed order p = ln(e1/e2)/ln(r) and the Richardson estimate q2 + e2/(r^p - 1) of a
+// figure at three levels whose spacings fall by r, e1 = q1 - q0, e2 = q2 - q1; NaN for both
+// where the differences change sign or do not shrink (no asymptotic range to extrapolate).
+struct Extrapolation {
+  double order = std::numeric_limits<double>::quiet_NaN();
+  double estimate = std::numeric_limits<double>::quiet_NaN();
+};
+Extrapolation richardson(double q0, double q1, double q2, double r);
 
 // Checks every level (keys and geometry) before the first runs: a bad one is CaseError with
 // nothing written. Returns the exit code: 0 when every level completed.
