@@ -41,16 +41,9 @@ std::string case_error(const std::string& text, const std::vector<std::string>& 
   return "";
 }
 
-// Builds the case in its dimension; returns the number of particles.
+// Builds the case in its dimension (cases/builder.hpp); returns the number of particles.
 std::size_t build(const CaseParams& p) {
-  if (p.integer("case.dimension") == 3) {
-    ParticleSet<3> ps;
-    build_case<3>(p, ps);
-    return ps.size();
-  }
-  ParticleSet<2> ps;
-  build_case<2>(p, ps);
-  return ps.size();
+  return check_build(p).total;
 }
 
 TEST(CaseReference, DocsMatchTheParser) {

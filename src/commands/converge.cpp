@@ -147,6 +147,12 @@ bool write_table(const fs::path& dir, const std::vector<Level>& lv, double ratio
   const std::size_t n = lv.size();
   std::vector<std::vector<std::string>> rows;
   bool all_ok = true;
+  // The distances between each level and the one before it, for the rows and their order.
+  std::vector<double> front_d(n, nan), surface_d(n, nan);
+  for (std::size_t k = 1; k < n; ++k) {
+    front_d[k] = front_distance(lv[k - 1], lv[k]);
+    surface_d[k] = surface_distance(lv[k - 1], lv[k]);
+  }
   for (std::size_t k = 0; k < n; ++k) {
     const Level& L = lv[k];
     all_ok = all_ok && L.status == "completed";
@@ -154,27 +160,28 @@ bool write_table(const fs::path& dir, const std::vector<Level>& lv, double ratio
     rows.push_back({std::to_string(k), cell(L.spacing), cell(L.across), std::to_string(L.material),
                     cell(L.runout), cell(L.tip_runout), cell(L.height), cell(L.stop),
                     prev ? cell(change(L.runout, prev->runout)) : "",
-                    prev ? cell(change(L.height, prev->height)) : "",
-                    prev ? cell(front_distance(*prev, L)) : "",
-                    prev ? cell(surface_distance(*prev, L)) : "", cell(L.wall)});
+                    prev ? cell(change(L.height, prev->height)) : "", cell(front_d[k]),
+                    cell(surface_d[k]), cell(L.wall)});
   }
+  const auto col = [](const char* name) {
+    return static_cast<std::size_t>(std::find(columns.begin(), columns.end(), name) -
+                                    columns.begin());
+  };
   std::vector<std::string> order(columns.size()), estimate(columns.size());
   order[0] = "observed_order";
   estimate[0] = "richardson";
   if (n >= 3) {
-    const auto fill = [&](std::size_t col, auto get) {
+    const auto fill = [&](const char* name, auto get) {
       const Extrapolation x = richardson(get(lv[n - 3]), get(lv[n - 2]), get(lv[n - 1]), ratio);
-      order[col] = cell(x.order);
-      estimate[col] = cell(x.estimate);
+      order[col(name)] = cell(x.order);
+      estimate[col(name)] = cell(x.estimate);
     };
-    fill(4, [](const Level& L) { return L.runout; });
-    fill(5, [](const Level& L) { return L.tip_runout; });
-    fill(6, [](const Level& L) { return L.height; });
-    fill(7, [](const Level& L) { return L.stop; });
-    order[10] = cell(distance_order(front_distance(lv[n - 3], lv[n - 2]),
-                                    front_distance(lv[n - 2], lv[n - 1]), ratio));
-    order[11] = cell(distance_order(surface_distance(lv[n - 3], lv[n - 2]),
-                                    surface_distance(lv[n - 2], lv[n - 1]), ratio));
+    fill("runout", [](const Level& L) { return L.runout; });
+    fill("tip_runout", [](const Level& L) { return L.tip_runout; });
+    fill("final_height_over_L0", [](const Level& L) { return L.height; });
+    fill("stop_time_star", [](const Level& L) { return L.stop; });
+    order[col("front_l1")] = cell(distance_order(front_d[n - 2], front_d[n - 1], ratio));
+    order[col("surface_l1")] = cell(distance_order(surface_d[n - 2], surface_d[n - 1], ratio));
   }
   rows.push_back(order);
   rows.push_back(estimate);
