@@ -299,32 +299,53 @@ TEST(GranularValidation, NewtonianFilmOnInclineMatchesNusselt) {
   EXPECT_LT(top_error, 0.025);
 }
 
-// Coulomb friction on the base: a viscous plug on the 25 deg incline with mu_w = 0.1 slides at
-// g (sin theta - mu_w cos theta) (its momentum balance, whatever its inner shear). 15 particles
-// deep, 0.3 s from rest. With the minimum-pressure gradient, with which the cap's division among
-// the wall pairs was measured: with the incline's corrected_minimum the plug slides 7% slow
-// (docs/method.md, Known limits).
+// Coulomb friction on the base (docs/method.md, Walls): a viscous plug (20 Pa s) on the 25 deg
+// incline, 15 particles deep, from rest. Where it slides (mu_w < tan theta = 0.466) its momentum
+// balance gives the mean acceleration g (sin theta - mu_w cos theta) exactly, whatever its inner
+// shear; it is measured between 0.1 and 0.3 s, after the first shear of the base has spread
+// through the plug. Where mu_w > tan theta the base holds: the bottom row stays at rest and the
+// plug is the Nusselt film over it, steady.
 TEST(GranularValidation, PlugOnCoulombBaseSlidesAtItsFrictionAcceleration) {
-  const double mu_w = 0.1, t_end = 0.3, theta = 25.0 * M_PI / 180.0;
-  const CaseParams p = parse_case(
-      (kSourceDir / "cases" / "incline_newtonian.toml").string(),
-      {"numerics.spacing=2e-3", "case.end_time=0.3", "output.interval=0.3",
-       "numerics.gradient=minimum", "material.viscosity=20.0", "material.wall_friction=coulomb",
-       fmt::format("material.wall_friction_coefficient={}", mu_w)});
-  const RunOutput r = run_and_load(p, "coulomb", 1);
-  ASSERT_EQ(r.summary.at("status"), "completed") << r.failure;
-  const double u = mean_velocity(r.last_frame);
-  const double exact = 9.81 * (std::sin(theta) - mu_w * std::cos(theta)) * t_end;
-  const double ratio = u / exact;
+  const double theta = 25.0 * M_PI / 180.0, g = 9.81, l0 = 2e-3;
+  const auto plug = [&](double mu_w) {
+    const CaseParams p =
+        parse_case((kSourceDir / "cases" / "incline_newtonian.toml").string(),
+                   {"numerics.spacing=2e-3", "case.end_time=0.3", "output.interval=0.1",
+                    "material.viscosity=20.0", "material.wall_friction=coulomb",
+                    fmt::format("material.wall_friction_coefficient={}", mu_w)});
+    RunOutput r = run_and_load(p, fmt::format("coulomb_{}", mu_w), 1, 0.09);
+    EXPECT_EQ(r.summary.at("status"), "completed") << r.failure;
+    return r;
+  };
+  for (const double mu_w : {0.1, 0.3}) {
+    const RunOutput r = plug(mu_w);
+    ASSERT_GE(r.late_frames.size(), 2u);
+    const VtuFrame &a = r.late_frames.front(), &b = r.late_frames.back();
+    const double accel = (mean_velocity(b) - mean_velocity(a)) / (b.time - a.time);
+    const double exact = g * (std::sin(theta) - mu_w * std::cos(theta));
+    std::printf(
+        "  plug on a Coulomb base, mu_w = %.2f: acceleration %.4f m/s^2 over %.2f-%.2f s, "
+        "exact %.4f (ratio %.4f)\n",
+        mu_w, accel, a.time, b.time, exact, accel / exact);
+    // 3% is the bar of issue #24. Measured (one thread): 1.018 and 1.020. The friction reads the
+    // pressure at the wall face; with each row's own p+ instead (5% low over the rows that carry
+    // the friction) the plug ran 2.7% and 11.5% fast.
+    EXPECT_NEAR(accel / exact, 1.0, 0.03);
+  }
+  const RunOutput held = plug(0.5);
+  const auto rows = row_profile(held.last_frame, l0);
+  const VtuFrame& a = held.late_frames.front();
+  const double accel =
+      (mean_velocity(held.last_frame) - mean_velocity(a)) / (held.last_frame.time - a.time);
+  const double free_accel = g * std::sin(theta);
   std::printf(
-      "  plug on a Coulomb base, mu_w = %.2f: mean u %.4f m/s at %.1f s, exact %.4f m/s "
-      "(ratio %.4f)\n",
-      mu_w, u, t_end, exact, ratio);
-  // The cap is divided among the wall pairs of the rows near the wall by their lattice sum, which
-  // takes each row's p+ for the base pressure; the second row's is a little lower: measured 1.8%
-  // slow at 15 deep, 1.1% at 30. Without that division the base acted as
-  // mu_w = 0.134 and the plug was 9.3% slow.
-  EXPECT_NEAR(ratio, 1.0, 0.03);
+      "  mu_w = 0.50: bottom row %.2e m/s, plug acceleration %.4f m/s^2 (%.2f%% of free %.3f)\n",
+      rows.front().second, accel, 100.0 * accel / free_accel, free_accel);
+  // The base holds: the bottom row does not slip (its speed against the free plug's 1.2 m/s at
+  // 0.3 s; measured 7e-5 m/s), and the film above it is steady to within its last creep
+  // (measured 0.021 m/s^2, 0.5% of the free plug's).
+  EXPECT_LT(std::abs(rows.front().second), 1e-3);
+  EXPECT_LT(std::abs(accel), 0.05 * free_accel);
 }
 
 // The side walls of a 2D channel (docs/method.md, Channels): the viscous plug of the test above on

@@ -17,8 +17,8 @@ struct KernelRadius {
   double lambda = 0.0;  // Laplacian coefficient, m^2
   int lattice_neighbors = 0;
   // Over a flat wall of lattice particles, the Laplacian's wall pairs of one column of particles
-  // add up to 2d/(lambda n0) sum r w = wall_pair_sum (in spacings): a cap on each wall pair's
-  // stress meets a column that many times (Coulomb friction divides its cap by it).
+  // add up to 2d/(lambda n0) sum r w = wall_pair_sum (in spacings): Coulomb friction divides
+  // the wall's shear stress among the column's particles by their share of it.
   double wall_pair_sum = 0.0;
 };
 

@@ -90,7 +90,8 @@ class Solver {
   void build_neighbors();
   void update_rheology();
   // u* (viscosity.cpp): explicit, or implicit with one SPD solve for the D components, with the
-  // pair viscosity viscosity(i, j, r_ij, |r_ij|^2) and the side walls' drag coefficient drag(i).
+  // pair viscosity viscosity(i, j) and the side walls' drag coefficient drag(i); then the
+  // Coulomb walls' friction on u* (apply_wall_friction).
   void predict_velocity();
   template <typename PairViscosity, typename Drag>
   void predict_explicit(const Neighborhood<D>& nb, const PairViscosity& viscosity,
@@ -98,6 +99,7 @@ class Solver {
   template <typename PairViscosity, typename Drag>
   void predict_implicit(const Neighborhood<D>& nb, const PairViscosity& viscosity,
                         const Drag& drag);
+  void apply_wall_friction(const Neighborhood<D>& nb);
   void advect_predicted();
   void collide();
   void detect_free_surface();
@@ -123,11 +125,13 @@ class Solver {
       return is_fluid(kind[j]) || (is_wall(kind[j]) && !surface[j]);
     };
   }
-  // Whether wall particle j belongs to the base under Coulomb friction, where the material may
-  // slip: the viscous term caps its pair viscosity and |gamma| does not mirror it.
+  // Whether particle j is a wall particle of the base under Coulomb friction, where the material
+  // may slip: it carries friction instead of viscous stress, and |gamma| does not mirror it.
   auto coulomb_base() {
-    return [coulomb = s_.wall_friction == WallFriction::coulomb,
-            &group = ps_.integer("group")](std::size_t j) { return coulomb && group[j] == 0; };
+    return [coulomb = s_.wall_friction == WallFriction::coulomb, &kind = ps_.kind(),
+            &group = ps_.integer("group")](std::size_t j) {
+      return coulomb && !is_fluid(kind[j]) && group[j] == 0;
+    };
   }
   // Runs one phase of the step and adds its wall time to stats_.phase_seconds.
   template <typename F>

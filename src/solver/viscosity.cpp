@@ -22,26 +22,15 @@ inline double harmonic_mean(double a, double b) {
 // Viscosity of the pair (i, j): harmonic mean between particles (Shakibaeinia & Jin 2012). A
 // wall particle counts twice, with the particle's own viscosity: it carries the mirrored
 // velocity 2 u_wall - u_i, which puts the no-slip plane on the wall face rather than on the
-// wall particles half a spacing inside it. Under Coulomb friction the wall pair's viscosity is
-// capped so that the wall shear stress stays below mu_w p+ (slip rate: the tangential speed
-// over the distance to the wall particle); the rows within the Laplacian radius of the wall
-// all have wall pairs, so each pair's cap is mu_w p+ over their lattice sum (wall_pair_sum).
-template <int D, typename Slips>
+// wall particles half a spacing inside it. A wall under Coulomb friction carries no viscous
+// stress: its shear stress is the friction (apply_wall_friction), and the normal velocity is
+// left to the pressure, which keeps the material out of the wall.
+template <typename Slips>
 auto pair_viscosity(const std::vector<std::int32_t>& kind, const Slips& slips,
-                    const std::vector<Vec<D>>& u, const std::vector<double>& eta,
-                    const std::vector<double>& p_plus, const SolverSettings<D>& s,
-                    const KernelRadius& k_laplacian) {
-  return [&kind, &slips, &u, &eta, &p_plus, &s, &k_laplacian](std::size_t i, std::size_t j,
-                                                              const Vec<D>& rij, double r2) {
+                    const std::vector<double>& eta) {
+  return [&kind, &slips, &eta](std::size_t i, std::size_t j) {
     if (is_fluid(kind[j])) return harmonic_mean(eta[i], eta[j]);
-    if (slips(j)) {
-      Vec<D> du = u[i] - u[j];
-      du -= (dot(du, rij) / r2) * rij;
-      const double slip_rate = 2.0 * norm(du) / std::sqrt(r2);
-      const double cap = s.wall_friction_coefficient * p_plus[i] / k_laplacian.wall_pair_sum;
-      return 2.0 * (slip_rate > 0.0 ? std::min(eta[i], cap / slip_rate) : eta[i]);
-    }
-    return 2.0 * eta[i];
+    return slips(j) ? 0.0 : 2.0 * eta[i];
   };
 }
 
@@ -70,8 +59,7 @@ template <int D>
 void Solver<D>::predict_velocity() {
   const Neighborhood<D> nb{neighbors_, ps_.position()};
   const auto slips = coulomb_base();
-  const auto viscosity = pair_viscosity<D>(ps_.kind(), slips, ps_.velocity(), ps_.scalar("eta"),
-                                           ps_.scalar("p_plus"), s_, k_laplacian_);
+  const auto viscosity = pair_viscosity(ps_.kind(), slips, ps_.scalar("eta"));
   const auto drag =
       side_wall_drag<D>(ps_.velocity(), ps_.scalar("p_plus"), s_, rheology_->max_viscosity());
   u_star_.resize(ps_.size());  // every particle's is written below
@@ -79,6 +67,58 @@ void Solver<D>::predict_velocity() {
     predict_explicit(nb, viscosity, drag);
   else
     predict_implicit(nb, viscosity, drag);
+  if (s_.wall_friction == WallFriction::coulomb) apply_wall_friction(nb);
+}
+
+// Coulomb friction on the slip walls (docs/method.md, Walls), after the viscous prediction: each
+// particle within the Laplacian radius of the wall takes its share s_i of the wall's shear
+// stress mu_w p_w, s_i = 2d/(lambda n0) sum_j w r / wall_pair_sum (1/m) over its wall pairs, so
+// that over a flat lattice wall the shares s_i l0 of a column of particles add up to one. p_w is
+// the pressure at the wall face below the particle: p+ extrapolated over the distance to the face
+// (half a spacing beyond the nearest wall layer) by the hydrostatic gradient rho g . n, as the
+// pressure equation's boundary extrapolates. The impulse dt mu_w p_w s_i / rho opposes the slip,
+// the velocity relative to the wall in its tangent plane (normal n: the direction of
+// sum_j w r_ji), and stops it at most: the implicit Coulomb law, which never reverses a
+// particle. The normal velocity is the pressure's.
+template <int D>
+void Solver<D>::apply_wall_friction(const Neighborhood<D>& nb) {
+  const auto& kind = ps_.kind();
+  const auto& u = ps_.velocity();
+  const auto& p_plus = ps_.scalar("p_plus");
+  const auto slips = coulomb_base();
+  const double share = 2.0 * D /
+                       (k_laplacian_.lambda * k_laplacian_.n0 *
+                        k_laplacian_.wall_pair_sum);  // s_i per unit sum_j w r, 1/m^2
+  const double impulse_per_pressure = dt_ * s_.wall_friction_coefficient * share / s_.density;
+  neighbors_.parallel_for_each([&](std::size_t i) {
+    if (!is_fluid(kind[i])) return;
+    double sum_wr = 0.0, sum_w = 0.0;
+    Vec<D> normal = Vec<D>::zero(), u_wall = Vec<D>::zero();
+    nb.for_each(i, k_laplacian_.re, slips,
+                [&](std::size_t j, const Vec<D>& rij, double r2, double w) {
+                  sum_wr += w * std::sqrt(r2);
+                  sum_w += w;
+                  normal -= w * rij;
+                  u_wall += w * u[j];
+                });
+    if (sum_w == 0.0) return;
+    u_wall = (1.0 / sum_w) * u_wall;
+    normal = (1.0 / norm(normal)) * normal;
+    double nearest = k_laplacian_.re;  // normal distance to the nearest wall layer, m
+    nb.for_each(i, k_laplacian_.re, slips, [&](std::size_t, const Vec<D>& rij, double, double) {
+      nearest = std::min(nearest, -dot(rij, normal));
+    });
+    const double to_face = std::max(nearest - 0.5 * s_.spacing, 0.0);
+    const double p_wall =
+        p_plus[i] + s_.density * std::max(-dot(s_.gravity, normal), 0.0) * to_face;
+    const Vec<D> relative = u_star_[i] - u_wall;
+    const Vec<D> normal_part = dot(relative, normal) * normal;
+    const Vec<D> slip = relative - normal_part;
+    const double speed = norm(slip);
+    const double impulse = impulse_per_pressure * p_wall * sum_wr;  // m/s
+    const double kept = speed > impulse ? 1.0 - impulse / speed : 0.0;
+    u_star_[i] = u_wall + normal_part + kept * slip;
+  });
 }
 
 template <int D>
@@ -96,8 +136,8 @@ void Solver<D>::predict_explicit(const Neighborhood<D>& nb, const PairViscosity&
     }
     Vec<D> lap = Vec<D>::zero();
     nb.for_each(i, k_laplacian_.re, all_neighbors,
-                [&](std::size_t j, const Vec<D>& rij, double r2, double w) {
-                  lap += (viscosity(i, j, rij, r2) * w) * (u[j] - u[i]);
+                [&](std::size_t j, const Vec<D>&, double, double w) {
+                  lap += (viscosity(i, j) * w) * (u[j] - u[i]);
                 });
     // The drag implicit over the explicit prediction: (rho/dt + K) u* = (rho/dt) u^n + forces.
     u_star_[i] =
@@ -126,8 +166,8 @@ void Solver<D>::predict_implicit(const Neighborhood<D>& nb, const PairViscosity&
     double diag = rho / dt_ + drag(i);
     Vec<D> rhs = (rho / dt_) * u[i] + rho * s_.gravity;
     nb.for_each(i, k_laplacian_.re, all_neighbors,
-                [&](std::size_t j, const Vec<D>& rij, double r2, double w) {
-                  const double a = coef * viscosity(i, j, rij, r2) * w;
+                [&](std::size_t j, const Vec<D>&, double, double w) {
+                  const double a = coef * viscosity(i, j) * w;
                   diag += a;
                   if (row_of_[j] >= 0)
                     add(row_of_[j], -a);
@@ -170,5 +210,7 @@ void Solver<D>::predict_implicit(const Neighborhood<D>& nb, const PairViscosity&
 
 template void Solver<2>::predict_velocity();
 template void Solver<3>::predict_velocity();
+template void Solver<2>::apply_wall_friction(const Neighborhood<2>&);
+template void Solver<3>::apply_wall_friction(const Neighborhood<3>&);
 
 }  // namespace granmps
