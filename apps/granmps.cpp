@@ -34,7 +34,7 @@ int check(const std::string& file, const std::vector<std::string>& sets) {
 
 // The command line: the subcommands and the options they fill (some shared between them).
 struct Cli {
-  std::string case_file, out_dir, json_file, run_dir, field = "speed", restart_dir;
+  std::string case_file, out_dir, json_file, run_dir, field = "speed", view = "side", restart_dir;
   std::vector<std::string> sets;
   int threads = 0;
   int repeat = BenchOptions{}.repeat;
@@ -87,7 +87,13 @@ void add_bench_render_plot(CLI::App& app, Cli& c) {
       app.add_subcommand("render", "draw PNG frames (and an MP4 where ffmpeg exists) of a run");
   c.render->add_option("run_dir", c.run_dir, "run directory")->required();
   c.render->add_option("--field", c.field,
-                       "field to colour by: speed, pressure, tau_xy, shear_rate, I, mu, eta, phi");
+                       "field to colour by: speed, pressure, tau_xy, shear_rate, I, mu, eta, phi "
+                       "(not with --view top, which is coloured by the deposit height)");
+  c.render
+      ->add_option("--view", c.view,
+                   "side (x-y, a 3D run projected along z; the default), mid-width (3D: the x-y "
+                   "slice midway across) or top (3D: x-z from above, by deposit height)")
+      ->check(CLI::IsMember(render_view_names()));
   c.render->add_flag("--quiet", c.quiet, "no progress output");
 
   c.plot =
@@ -163,7 +169,7 @@ int dispatch(const Cli& c) {
     if (*c.check) return check(c.case_file, c.sets);
     if (*c.run) return run_command(c);
     if (*c.bench) return run_bench(BenchOptions{c.threads, c.quick, c.json_file, c.repeat});
-    if (*c.render) return render_run(c.run_dir, c.field, c.quiet);
+    if (*c.render) return render_run(c.run_dir, c.field, render_view(c.view), c.quiet);
     if (*c.plot) return plot_run(c.run_dir);
     if (*c.sweep) return run_sweep(c.sweep_opt);
     if (*c.converge) return run_converge(c.converge_opt);

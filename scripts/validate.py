@@ -256,6 +256,40 @@ s20, ts20 = run("incline_bagnold.toml", "incline_20", "incline.angle=20.0", "cas
 u20 = float(ts20[-1]["max_speed_m_s"])
 rows.append(("speed at 20 deg / Bagnold speed at 25 deg", u20 / u_surface, 0.0, "< 0.01", u20 / u_surface < 0.01))
 
+
+# Coulomb walls (docs/method.md, Walls): a viscous plug (20 Pa s) on the 25 deg incline's Coulomb
+# base accelerates, between the frames at 0.1 and 0.3 s, at g (sin theta - mu_w cos theta).
+def mean_u(run_dir, t):
+    frames = re.findall(r'timestep="([^"]+)"[^>]*file="([^"]+)"', open(os.path.join(run_dir, "frames.pvd")).read())
+    name = min(frames, key=lambda f: abs(float(f[0]) - t))[1]
+    v = read_vtu(os.path.join(run_dir, name))
+    us = [u[0] for kind, u in zip(v["kind"], v["velocity"]) if kind == 0]
+    return sum(us) / len(us)
+
+
+for mu_w in (0.1, 0.3):
+    name = f"coulomb_plug_{mu_w:g}"
+    run("incline_newtonian.toml", name, "numerics.spacing=2e-3", "case.end_time=0.3", "output.interval=0.1",
+        "material.viscosity=20.0", "material.wall_friction=coulomb",
+        f"material.wall_friction_coefficient={mu_w}", coarsen=False)
+    accel = (mean_u(os.path.join(OUT, name), 0.3) - mean_u(os.path.join(OUT, name), 0.1)) / 0.2
+    exact = 9.81 * (math.sin(math.radians(25.0)) - mu_w * math.cos(math.radians(25.0)))
+    rows.append((f"Coulomb-base plug, mu_w = {mu_w}: acceleration (m/s^2)", accel, exact, "3%",
+                 abs(accel / exact - 1) <= 0.03))
+
+# The 3D channel (docs/method.md, Channels) against the 2D model of its side walls at the same W,
+# mu_w and spacing: the runout within 10% (issue #24). The 3D cases are coarse already; --quick
+# runs a = 1.25 only.
+for a, case, sets in ((1.25, "channel3d_a1.25", ()),
+                      (5.0, "channel3d_a5", ("channel.width=0.05",))):
+    if QUICK and a > 2:
+        continue
+    s3, _ = run(case + ".toml", case, coarsen=False)
+    s2, _ = run(f"channel_a{a:g}.toml", f"channel2d_a{a:g}_at_{case}", f"numerics.spacing={s3['spacing_m']!r}", *sets,
+                coarsen=False)
+    rows.append((f"3D channel a = {a}: runout / 2D side-wall model", s3["runout"] / s2["runout"], 1.0, "10%",
+                 abs(s3["runout"] / s2["runout"] - 1) <= 0.10))
+
 print(f"\ngranmps validation{' (quick: twice the spacing of the shipped cases)' if QUICK else ''}, runs in {OUT}")
 print(f"{'quantity':62s} {'granmps':>10s} {'reference':>10s} {'tolerance':>16s}  ok")
 for q, sim, ref, tol, ok in rows:

@@ -14,6 +14,7 @@
 
 #include <cairo.h>
 
+#include "core/exit_codes.hpp"
 #include "core/particles.hpp"
 #include "io/pvd.hpp"
 #include "io/render.hpp"
@@ -65,6 +66,34 @@ class RenderTest : public ::testing::Test {
         ps.pressure()[k] = 1000.0 * 9.81 * (10 - j) * l0;
       }
     }
+  }
+
+  // A 3D deposit for the mid-width and top views, spacing 0.01 m: nx x nz columns (x, z) of fluid,
+  // low layers high, and high layers for the columns from i = tall_from on (a taller column at
+  // the +x end), each on a wall above a dummy. Centres at (i + 0.5) l0 across, (j + 0.5) l0 above
+  // the floor y = 0. The particles go in column by column, so their order is not that of y.
+  static constexpr int nx = 20, nz = 5, tall_from = 15, low = 3, high = 6;
+  static void deposit_3d(ParticleSet<3>& ps) {
+    const double l0 = 0.01;
+    for (int i = 0; i < nx; ++i) {
+      for (int k = 0; k < nz; ++k) {
+        const double x = (i + 0.5) * l0, z = (k + 0.5) * l0;
+        ps.add(Vec<3>{{x, -1.5 * l0, z}}, Kind::dummy);
+        ps.add(Vec<3>{{x, -0.5 * l0, z}}, Kind::wall);
+        for (int j = 0; j < (i < tall_from ? low : high); ++j) {
+          const std::size_t n = ps.add(Vec<3>{{x, (j + 0.5) * l0, z}}, Kind::fluid);
+          ps.velocity()[n] = Vec<3>{{0.1 * i, 0.0, 0.01 * k}};
+        }
+      }
+    }
+  }
+  static constexpr std::size_t fluid_per_layer = tall_from * low + (nx - tall_from) * high;
+
+  VtuFrame deposit_frame() const {
+    ParticleSet<3> ps;
+    deposit_3d(ps);
+    write_vtu(dir_ / "deposit.vtu", ps, 0.5);
+    return read_vtu(dir_ / "deposit.vtu");
   }
 
   fs::path dir_;
@@ -251,11 +280,185 @@ TEST_F(RenderTest, UnknownOrMissingFieldIsAnError) {
   // The run-level errors return a non-zero code before any frame is rendered.
   PvdSeries pvd(dir_ / "frames.pvd");
   pvd.add(0.0, "frame.vtu");
-  EXPECT_NE(render_run(dir_, "temperature", true), 0);
-  EXPECT_NE(render_run(dir_ / "no_such_run", "speed", true), 0);
+  EXPECT_NE(render_run(dir_, "temperature", RenderView::side, true), 0);
+  EXPECT_NE(render_run(dir_ / "no_such_run", "speed", RenderView::side, true), 0);
   fs::create_directories(dir_ / "empty_run");
-  EXPECT_NE(render_run(dir_ / "empty_run", "speed", true), 0);
+  EXPECT_NE(render_run(dir_ / "empty_run", "speed", RenderView::side, true), 0);
   EXPECT_FALSE(fs::exists(dir_ / "pictures"));
+}
+
+TEST_F(RenderTest, MidWidthDrawsTheMiddleLayer) {
+  const VtuFrame frame = deposit_frame();
+  RenderOptions opt;
+  opt.picture = RenderView::mid_width;
+  opt.spacing_m = 0.01;
+  const std::vector<std::size_t> drawn = particles_in_view(frame, opt);
+  // The fluid's z runs from 0.005 to 0.045 m, so the mid-plane is z = 0.025 m, the centre of the
+  // layer k = 2; the next layers are a whole spacing from it, outside the half-spacing slab. That
+  // layer holds a dummy, a wall and the fluid of each of the nx columns.
+  EXPECT_EQ(drawn.size(), 2 * nx + fluid_per_layer);
+  for (const std::size_t i : drawn) EXPECT_NEAR(frame.points[i][2], 0.025, 1e-12) << i;
+
+  // The estimated spacing is the lattice's 0.01 m (every particle's nearest neighbour is one
+  // spacing away), so it selects the same layer.
+  opt.spacing_m = 0.0;
+  EXPECT_EQ(particles_in_view(frame, opt), drawn);
+  // Without dummies only the nx dummies of the layer go.
+  opt.show_dummy = false;
+  EXPECT_EQ(particles_in_view(frame, opt).size(), nx + fluid_per_layer);
+
+  // The side view of the same frame draws every particle: a dummy, a wall and the fluid of every
+  // column in all nz layers.
+  opt.picture = RenderView::side;
+  opt.show_dummy = true;
+  EXPECT_EQ(particles_in_view(frame, opt).size(), nz * (2 * nx + fluid_per_layer));
+
+  opt.picture = RenderView::mid_width;
+  const fs::path png = dir_ / "mid.png";
+  render_frame_png(frame, opt, png);
+  const Png p = load_png(png);
+  EXPECT_EQ(p.width, 1200);   // the default width
+  EXPECT_TRUE(p.has_colour);  // the fluid is coloured by its speed
+}
+
+// The pixels of a PNG as 0xRRGGBB.
+struct Pixels {
+  int width = 0, height = 0;
+  std::vector<std::uint32_t> rgb;  // row by row
+};
+
+Pixels read_pixels(const fs::path& file) {
+  cairo_surface_t* s = cairo_image_surface_create_from_png(file.c_str());
+  Pixels p;
+  EXPECT_EQ(cairo_surface_status(s), CAIRO_STATUS_SUCCESS) << file;
+  if (cairo_surface_status(s) == CAIRO_STATUS_SUCCESS) {
+    p.width = cairo_image_surface_get_width(s);
+    p.height = cairo_image_surface_get_height(s);
+    const unsigned char* data = cairo_image_surface_get_data(s);
+    const int stride = cairo_image_surface_get_stride(s);
+    for (int y = 0; y < p.height; ++y) {
+      for (int x = 0; x < p.width; ++x) {
+        std::uint32_t px = 0;
+        std::memcpy(&px, data + y * stride + 4 * x, sizeof px);
+        p.rgb.push_back(px & 0xffffff);
+      }
+    }
+  }
+  cairo_surface_destroy(s);
+  return p;
+}
+
+bool near_colour(std::uint32_t px, int r, int g, int b) {
+  const int pr = static_cast<int>((px >> 16) & 0xff), pg = static_cast<int>((px >> 8) & 0xff),
+            pb = static_cast<int>(px & 0xff);
+  return std::abs(pr - r) <= 3 && std::abs(pg - g) <= 3 && std::abs(pb - b) <= 3;
+}
+
+TEST_F(RenderTest, TopViewShowsTheHighestFluidColouredByHeight) {
+  const VtuFrame frame = deposit_frame();
+  RenderOptions opt;
+  opt.picture = RenderView::top;
+  opt.spacing_m = 0.01;
+  const std::vector<std::size_t> drawn = particles_in_view(frame, opt);
+  // No dummies from above: the nx * nz walls, then every fluid particle.
+  const std::size_t walls = nx * nz;
+  ASSERT_EQ(drawn.size(), walls + nz * fluid_per_layer);
+  for (std::size_t k = 0; k < walls; ++k) EXPECT_EQ(frame.scalars.at("kind")[drawn[k]], 1.0);
+  // The fluid in ascending y, so that the highest particle over each place is drawn last, i.e. the
+  // one seen.
+  for (std::size_t k = walls; k < drawn.size(); ++k) {
+    EXPECT_EQ(frame.scalars.at("kind")[drawn[k]], 0.0);
+    if (k > walls) {
+      EXPECT_LE(frame.points[drawn[k - 1]][1], frame.points[drawn[k]][1]);
+    }
+  }
+
+  const fs::path png = dir_ / "top.png";
+  render_frame_png(frame, opt, png);
+  const Pixels p = read_pixels(png);
+  ASSERT_EQ(p.width, 1200);
+  // The deposit height of a column is its top particle's y + l0/2: 0.03 m for the low block, 0.06
+  // m for the tall column, and the range runs from 0 to the highest, 0.06 m. So the tall column
+  // is seen in viridis at 1 (yellow, 253 231 37) and the low block in viridis at 0.5 (teal, 33
+  // 145 140). Lower particles would show darker colours (viridis at 1/6 ... 5/6 under the tall
+  // column), so the yellow also says that the top particles are the ones seen.
+  const double tall_x = 0.15;  // m: where the tall column starts
+  double yellow_x = 0.0, teal_x = 0.0;
+  std::size_t yellow = 0, teal = 0;
+  for (int y = 0; y < p.height; ++y) {
+    for (int x = 0; x < p.width; ++x) {
+      const std::uint32_t px = p.rgb[static_cast<std::size_t>(y) * p.width + x];
+      if (near_colour(px, 253, 231, 37)) {
+        ++yellow;
+        yellow_x += x;
+      } else if (near_colour(px, 33, 145, 140)) {
+        ++teal;
+        teal_x += x;
+      }
+    }
+  }
+  // Each of the 5 x 5 tall columns' discs, about 55 px across, gives some 2000 pixels of its
+  // colour, the low block's 15 x 5 three times as many; the colour bar gives a few of each.
+  EXPECT_GT(yellow, 20000u);
+  EXPECT_GT(teal, 2 * yellow);
+  // The yellow lies over the tall column at the right (+x) of the picture, the teal to its left:
+  // the tall column starts at x = 0.15 m of the 0.2 m shown, about 3/4 of the width (x grows to
+  // the right), and the low block's middle, x = 0.075 m, is left of the picture's middle.
+  yellow_x /= static_cast<double>(yellow);
+  teal_x /= static_cast<double>(teal);
+  EXPECT_GT(yellow_x, tall_x / 0.2 * p.width);
+  EXPECT_LT(teal_x, 0.5 * p.width);
+}
+
+TEST_F(RenderTest, MidWidthAndTopNeedA3DFrame) {
+  ParticleSet<2> ps;
+  small_column(ps);
+  write_vtu(dir_ / "frame.vtu", ps, 0.0);
+  const VtuFrame frame = read_vtu(dir_ / "frame.vtu");
+  RenderOptions opt;
+  for (const RenderView view : {RenderView::mid_width, RenderView::top}) {
+    opt.picture = view;
+    // A 2D frame has no width to slice or to look down on: the caller's error.
+    EXPECT_THROW(particles_in_view(frame, opt), std::invalid_argument);
+    const std::string name = view == RenderView::top ? "top" : "mid-width";
+    try {
+      render_frame_png(frame, opt, dir_ / "x.png");
+      ADD_FAILURE() << name << " of a 2D frame was accepted";
+    } catch (const std::invalid_argument& e) {
+      // The message names the view and what it needs.
+      EXPECT_NE(std::string(e.what()).find("the " + name + " view needs a 3D run"),
+                std::string::npos)
+          << e.what();
+    }
+    EXPECT_FALSE(fs::exists(dir_ / "x.png"));
+  }
+  // The side view of the same frame is what it always was.
+  opt.picture = RenderView::side;
+  EXPECT_EQ(particles_in_view(frame, opt).size(), ps.size());
+
+  // As a run: the usage exit code, before any picture is written.
+  PvdSeries pvd(dir_ / "frames.pvd");
+  pvd.add(0.0, "frame.vtu");
+  EXPECT_EQ(render_run(dir_, "speed", RenderView::mid_width, true), exit_usage);
+  EXPECT_EQ(render_run(dir_, "speed", RenderView::top, true), exit_usage);
+  EXPECT_FALSE(fs::exists(dir_ / "pictures"));
+}
+
+TEST_F(RenderTest, RunPicturesAreNamedByView) {
+  ParticleSet<3> ps;
+  deposit_3d(ps);
+  fs::create_directories(dir_ / "frames");
+  write_vtu(dir_ / "frames" / "frame_00000.vtu", ps, 0.0);
+  PvdSeries pvd(dir_ / "frames.pvd");
+  pvd.add(0.0, "frames/frame_00000.vtu");
+  // The top view is always coloured by the deposit height, so another field is refused.
+  EXPECT_EQ(render_run(dir_, "pressure", RenderView::top, true), exit_usage);
+  EXPECT_EQ(render_run(dir_, "speed", RenderView::mid_width, true), exit_ok);
+  EXPECT_EQ(render_run(dir_, "speed", RenderView::top, true), exit_ok);
+  // One series per field and view, so that neither replaces the other.
+  EXPECT_TRUE(fs::exists(dir_ / "pictures" / "speed_mid-width_00000.png"));
+  EXPECT_TRUE(fs::exists(dir_ / "pictures" / "height_top_00000.png"));
+  EXPECT_FALSE(fs::exists(dir_ / "pictures" / "speed_00000.png"));
 }
 
 }  // namespace

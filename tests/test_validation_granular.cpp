@@ -7,6 +7,7 @@
 #include <cmath>
 #include <cstdio>
 #include <map>
+#include <utility>
 #include <vector>
 
 #include "run_helpers.hpp"
@@ -327,7 +328,7 @@ TEST(GranularValidation, PlugOnCoulombBaseSlidesAtItsFrictionAcceleration) {
         "  plug on a Coulomb base, mu_w = %.2f: acceleration %.4f m/s^2 over %.2f-%.2f s, "
         "exact %.4f (ratio %.4f)\n",
         mu_w, accel, a.time, b.time, exact, accel / exact);
-    // 3% is the bar of issue #24. Measured (one thread): 1.018 and 1.020. The friction reads the
+    // 3% is the bar of issue #24. Measured (one thread): 0.999 and 1.001. The friction reads the
     // pressure at the wall face; with each row's own p+ instead (5% low over the rows that carry
     // the friction) the plug ran 2.7% and 11.5% fast.
     EXPECT_NEAR(accel / exact, 1.0, 0.03);
@@ -348,41 +349,50 @@ TEST(GranularValidation, PlugOnCoulombBaseSlidesAtItsFrictionAcceleration) {
   EXPECT_LT(std::abs(accel), 0.05 * free_accel);
 }
 
-// The side walls of a 2D channel (docs/method.md, Channels): the viscous plug of the test above on
-// a frictionless base (Coulomb, mu = 0) between side walls W apart with mu_w = 0.17. The drag
-// 2 mu_w p+ / W, integrated over the hydrostatic p+ of a layer h deep, is mu_w h / W times its
-// weight's normal part, so the plug accelerates at g (sin theta - mu_w cos theta h / W) exactly
-// (1.879 m/s^2 at W = 2 cm, against 4.146 without walls). Between walls 5 mm apart
-// (mu_w h / W = 1.02 > tan theta) it must stay at rest. 15 deep, 0.3 s from rest.
+// The side walls of a channel (docs/method.md, Channels): the viscous plug of the test above on a
+// frictionless base (Coulomb, mu = 0) between side walls W apart with mu_w = 0.17, in 2D as the
+// drag 2 mu_w p+ / W, in 3D as two Coulomb walls. Either, integrated over the hydrostatic
+// pressure of a layer h deep, is mu_w h / W times the weight's normal part, so the plug
+// accelerates at g (sin theta - mu_w cos theta h / W) exactly (1.879 m/s^2 at W = 2 cm, against
+// 4.146 without walls). Between walls 5 mm (2D) or 6 mm (3D, whole spacings) apart
+// (mu_w h / W = 1.02 or 0.85 > tan theta) it must stay at rest. 15 deep, 0.3 s from rest.
 TEST(GranularValidation, PlugBetweenSideWallsSlidesAtTheirFrictionAcceleration) {
   const double mu_w = 0.17, t_end = 0.3, theta = 25.0 * M_PI / 180.0, h = 0.03;
-  const auto plug = [&](double width) {
-    const CaseParams p =
-        parse_case((kSourceDir / "cases" / "incline_newtonian.toml").string(),
-                   {"numerics.spacing=2e-3", "case.end_time=0.3", "output.interval=0.3",
-                    "material.viscosity=20.0", "material.wall_friction=coulomb",
-                    "material.wall_friction_coefficient=0", fmt::format("channel.width={}", width),
-                    fmt::format("channel.wall_friction={}", mu_w)});
-    const RunOutput r = run_and_load(p, fmt::format("channel_{}", width), 1);
+  const auto plug = [&](int dimension, double width) {
+    const CaseParams p = parse_case(
+        (kSourceDir / "cases" / "incline_newtonian.toml").string(),
+        {fmt::format("case.dimension={}", dimension), "numerics.spacing=2e-3", "case.end_time=0.3",
+         "output.interval=0.3", "material.viscosity=20.0", "material.wall_friction=coulomb",
+         "material.wall_friction_coefficient=0", fmt::format("channel.width={}", width),
+         fmt::format("channel.wall_friction={}", mu_w)});
+    const RunOutput r = run_and_load(p, fmt::format("channel_{}d_{}", dimension, width), 1);
     EXPECT_EQ(r.summary.at("status"), "completed") << r.failure;
     return mean_velocity(r.last_frame);
   };
-  const double sliding = plug(0.02), held = plug(0.005);
-  const double exact = 9.81 * (std::sin(theta) - mu_w * std::cos(theta) * h / 0.02) * t_end;
-  const double free_plug = 9.81 * std::sin(theta) * t_end;
-  std::printf(
-      "  plug between side walls, mu_w = %.2f: W = 2 cm: mean u %.4f m/s at %.1f s, exact %.4f "
-      "(ratio %.4f); W = 5 mm: %.2e m/s (%.3f%% of the free plug's %.3f m/s)\n",
-      mu_w, sliding, t_end, exact, sliding / exact, held, 100.0 * held / free_plug, free_plug);
-  // The plug does not shear and its base carries nothing, so what is left is the drag's
-  // linearisation over a step and its regularisation below a few mm/s (the first few ms):
-  // 3% is the bar of the Coulomb walls of issue #24, and a wrong factor (one wall, p instead of
-  // p+, h instead of h/2) misses it by 50% or more.
-  EXPECT_NEAR(sliding / exact, 1.0, 0.03);
-  // Held: the creep that the regularisation at the viscosity's cap (20 Pa s here) allows,
-  // g sin(theta) / (4 eta / (rho W^2)) = 2 mm/s, is 0.2% of the free plug's speed.
-  EXPECT_LT(held / free_plug, 0.01);
-  EXPECT_GE(held, 0.0);
+  for (const auto& [dimension, narrow] : {std::pair{2, 0.005}, std::pair{3, 0.006}}) {
+    const double sliding = plug(dimension, 0.02), held = plug(dimension, narrow);
+    const double exact = 9.81 * (std::sin(theta) - mu_w * std::cos(theta) * h / 0.02) * t_end;
+    const double free_plug = 9.81 * std::sin(theta) * t_end;
+    std::printf(
+        "  %dD plug between side walls, mu_w = %.2f: W = 2 cm: mean u %.4f m/s at %.1f s, exact "
+        "%.4f (ratio %.4f); W = %.0f mm: %.2e m/s (%.3f%% of the free plug's %.3f m/s)\n",
+        dimension, mu_w, sliding, t_end, exact, sliding / exact, 1e3 * narrow, held,
+        100.0 * held / free_plug, free_plug);
+    // In 2D the plug does not shear and its base carries nothing, so what is left is the drag's
+    // linearisation over a step and its regularisation below a few mm/s (the first few ms). In
+    // 3D the walls' friction reads the pressure beside them, and the plug shears across the
+    // width. 3% is the bar of the Coulomb walls of issue #24; a wrong factor (one wall, p
+    // instead of p+, h instead of h/2) misses it by 50% or more. Measured (one thread): 1.015
+    // (2D) and 1.018 (3D); in 3D with the corner sites counted for one wall only, 1.06.
+    EXPECT_NEAR(sliding / exact, 1.0, 0.03);
+    // Held: in 2D the creep that the regularisation at the viscosity's cap (20 Pa s here)
+    // allows, g sin(theta) / (4 eta / (rho W^2)) = 2 mm/s; in 3D the viscous shear across the
+    // width between walls that hold, rho g sin(theta) (W/2)^2 / (2 eta) = 1.4 mm/s, and the
+    // first slip before the walls' friction has built up: measured 0.4% (2D) and 0.7% (3D) of
+    // the free plug's speed.
+    EXPECT_LT(held / free_plug, 0.01);
+    EXPECT_GE(held, 0.0);
+  }
 }
 
 // tau_xy on the mirrored sections x = +-0.5, 1, 2 L0 of a symmetric collapse (a = 2, CI

@@ -20,10 +20,25 @@ double standing_height(It first, It last, double l0) {
   return standing;
 }
 
+// The mean of the profiles [first, last) (all over the same bins): counts added, reach the
+// furthest, tops averaged.
+SurfaceProfile mean_profile(const SurfaceProfile* first, const SurfaceProfile* last) {
+  SurfaceProfile mean = *first;
+  for (const SurfaceProfile* s = first + 1; s != last; ++s)
+    for (std::size_t b = 0; b < mean.top.size(); ++b) {
+      mean.count[b] += s->count[b];
+      mean.reach[b] = std::max(mean.reach[b], s->reach[b]);
+      mean.top[b] += s->top[b];
+    }
+  for (double& top : mean.top) top /= static_cast<double>(last - first);
+  return mean;
+}
+
 }  // namespace
 
 template <int D>
-SurfaceProfile surface_profile(const ParticleSet<D>& ps, double x_lo, double x_hi, double l0) {
+SurfaceProfile surface_profile(const ParticleSet<D>& ps, double x_lo, double x_hi, double l0,
+                               double z_lo, double z_hi) {
   SurfaceProfile s;
   s.x_lo = x_lo;
   s.width = l0;
@@ -37,6 +52,8 @@ SurfaceProfile surface_profile(const ParticleSet<D>& ps, double x_lo, double x_h
   // The bin of each material particle inside [x_lo, x_hi), or bins (none).
   const auto bin_of = [&](std::size_t i) {
     if (!is_fluid(kind[i])) return bins;
+    if constexpr (D == 3)
+      if (x[i][2] < z_lo || x[i][2] >= z_hi) return bins;
     const double b = std::floor((x[i][0] - x_lo) / l0);
     return b < 0.0 ? bins : std::min(bins - 1, static_cast<std::size_t>(b));
   };
@@ -163,13 +180,44 @@ FlowMeasures measure_flow(const ParticleSet<D>& ps, const CaseInfo& info, double
   m.height = 0.0;
   for (const double y : column_y)
     if (y <= standing) m.height = std::max(m.height, y + 0.5 * l0);
-  m.front = front_position(surface_profile(ps, x_ref, info.domain_x_hi, l0), info.front_thickness,
-                           &m.tip);
+  if (D == 3 && info.width > 0.0) {
+    const WidthSurfaces w = width_surfaces(ps, info, x_ref);
+    double tip = 0.0;
+    m.front = front_position(w.mean, info.front_thickness, &m.tip);
+    m.front_mid = front_position(w.mid, info.front_thickness, &tip);
+    m.front_wall = front_position(w.wall, info.front_thickness, &tip);
+    const auto first_top = [](const SurfaceProfile& s) { return s.top.empty() ? 0.0 : s.top[0]; };
+    m.height = first_top(w.mean);
+    m.height_mid = first_top(w.mid);
+    m.height_wall = first_top(w.wall);
+  } else {
+    m.front = front_position(surface_profile(ps, x_ref, info.domain_x_hi, l0), info.front_thickness,
+                             &m.tip);
+  }
   return m;
 }
 
-template SurfaceProfile surface_profile(const ParticleSet<2>&, double, double, double);
-template SurfaceProfile surface_profile(const ParticleSet<3>&, double, double, double);
+template SurfaceProfile surface_profile(const ParticleSet<2>&, double, double, double, double,
+                                        double);
+template SurfaceProfile surface_profile(const ParticleSet<3>&, double, double, double, double,
+                                        double);
+template <int D>
+WidthSurfaces width_surfaces(const ParticleSet<D>& ps, const CaseInfo& info, double x_lo) {
+  const double l0 = info.spacing;
+  const auto n = static_cast<std::size_t>(std::max(1L, std::lround(info.width / l0)));
+  std::vector<SurfaceProfile> strip;
+  for (std::size_t k = 0; k < n; ++k)  // the outer strips take what lies beyond the walls' faces
+    strip.push_back(surface_profile(ps, x_lo, info.domain_x_hi, l0,
+                                    k == 0 ? -1e300 : double(k) * l0,
+                                    k + 1 == n ? 1e300 : double(k + 1) * l0));
+  const SurfaceProfile* s = strip.data();
+  const SurfaceProfile walls[2] = {strip.front(), strip.back()};
+  return {mean_profile(s, s + n), mean_profile(s + (n - 1) / 2, s + n / 2 + 1),
+          mean_profile(walls, walls + (n > 1 ? 2 : 1))};
+}
+
+template WidthSurfaces width_surfaces(const ParticleSet<2>&, const CaseInfo&, double);
+template WidthSurfaces width_surfaces(const ParticleSet<3>&, const CaseInfo&, double);
 template FlowMeasures measure_flow(const ParticleSet<2>&, const CaseInfo&, double);
 template FlowMeasures measure_flow(const ParticleSet<3>&, const CaseInfo&, double);
 

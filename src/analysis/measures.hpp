@@ -22,16 +22,31 @@ struct SurfaceProfile {
   double centre(std::size_t b) const { return x_lo + (static_cast<double>(b) + 0.5) * width; }
 };
 
+// In 3D only the particles with z in [z_lo, z_hi) count (a strip along x).
 template <int D>
-SurfaceProfile surface_profile(const ParticleSet<D>& particles, double x_lo, double x_hi,
-                               double l0);
+SurfaceProfile surface_profile(const ParticleSet<D>& particles, double x_lo, double x_hi, double l0,
+                               double z_lo = -1e300, double z_hi = 1e300);
 
+// 3D: the surface in strips one spacing wide along x across the tank's width (info.width), from
+// x_lo: the strips' mean, the middle strip's (the two middle ones averaged, for an even count)
+// and the wall strips' (the two beside the side walls, averaged).
+struct WidthSurfaces {
+  SurfaceProfile mean, mid, wall;
+};
+
+template <int D>
+WidthSurfaces width_surfaces(const ParticleSet<D>& particles, const CaseInfo& info, double x_lo);
+
+// In 3D the front and the height are those of the strips' mean surface (WidthSurfaces), and the
+// same figures are given at mid-width and beside the side walls.
 struct FlowMeasures {
-  double front = 0.0;           // m: x_f, where the deposit thins to front_thickness
-  double tip = 0.0;             // m: leading edge of the furthest particle of the deposit
-  double height = 0.0;          // m: height at the back wall, or on the axis (no droplets)
-  double kinetic_energy = 0.0;  // J (per metre of depth in 2D)
-  double max_speed = 0.0;       // m/s
+  double front = 0.0;   // m: x_f, where the deposit thins to front_thickness
+  double tip = 0.0;     // m: leading edge of the furthest particle of the deposit
+  double height = 0.0;  // m: height at the back wall, or on the axis (no droplets)
+  double front_mid = 0.0, front_wall = 0.0;    // m, 3D: at mid-width and beside the side walls
+  double height_mid = 0.0, height_wall = 0.0;  // m, 3D: the same for the height
+  double kinetic_energy = 0.0;                 // J (per metre of depth in 2D)
+  double max_speed = 0.0;                      // m/s
 };
 
 // The front and the tip on the bins reached from the column (the axis of a symmetric collapse,

@@ -95,6 +95,7 @@ BuiltCase<D> build_case_unchecked(const CaseParams& p, ParticleSet<D>& ps) {
   if (ps.size() == 0) p.fail("numerics.spacing", "no particle was created");
   info.domain_x_lo = extent.x_lo;
   info.domain_x_hi = extent.x_hi;
+  info.width = extent.nz * info.spacing;
   s.domain = case_domain<D>(p, extent, layers, info.spacing);
   read_density_relaxation(p, extent.top, s);
   return bc;

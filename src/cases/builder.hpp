@@ -40,6 +40,7 @@ struct CaseInfo {
   double incline_angle = 0.0;                   // rad
   double incline_depth = 0.0;                   // m
   double domain_x_lo = 0.0, domain_x_hi = 0.0;  // inner tank extent along x, m
+  double width = 0.0;  // inner tank extent along z (3D: between the side walls), m; 0 in 2D
 };
 
 template <int D>

@@ -51,7 +51,8 @@ void read_front_thickness(const CaseParams& p, const std::string& table, CaseInf
 std::vector<KeySpec> channel_keys() {
   return {positive_key("channel.width", "m", std::nullopt,
                        "W: the distance between the channel's two side walls; in 2D their "
-                       "friction acts as the drag 2 mu_w p / W against the velocity",
+                       "friction acts as the drag 2 mu_w p / W against the velocity, in 3D they "
+                       "are Coulomb walls W apart (tank.width follows it)",
                        "no side walls"),
           number_key("channel.wall_friction", "", std::nullopt, 0.0, 2.0,
                      "mu_w: friction coefficient of the material on the side walls", false,
@@ -68,9 +69,6 @@ void check_channel(const CaseParams& p) {
 template <int D>
 void read_channel(const CaseParams& p, SolverSettings<D>& s) {
   if (!p.given("channel.width")) return;
-  if constexpr (D == 3)
-    p.fail("channel.width",
-           "the side-wall term is a 2D model of a channel; a 3D channel is not available yet");
   s.channel_width = p.number("channel.width");
   s.channel_wall_friction = p.number("channel.wall_friction");
 }
@@ -81,6 +79,15 @@ template void read_channel(const CaseParams&, SolverSettings<3>&);
 template <int D>
 int width_spacings(const CaseParams& p, double l0, const char* missing) {
   if constexpr (D == 3) {
+    // A channel's side walls are the tank's: its width is the channel's.
+    if (p.given("channel.width")) {
+      if (p.given("tank.width") && p.number("tank.width") != p.number("channel.width"))
+        p.fail("tank.width",
+               fmt::format("a 3D channel's tank is channel.width = {} m wide; leave tank.width "
+                           "out or give the same",
+                           p.number("channel.width")));
+      return whole_spacings(p, "channel.width", p.number("channel.width"), l0);
+    }
     if (!p.given("tank.width")) p.fail("tank.width", missing);
     return whole_spacings(p, "tank.width", p.number("tank.width"), l0);
   }

@@ -78,8 +78,9 @@ void check_channel(const CaseParams& p);
 template <int D>
 void read_channel(const CaseParams& p, SolverSettings<D>& s);
 
-// The lattice extent along z of a 3D case, in spacings, from tank.width (0 in 2D): a column or an
-// incline between side walls needs the width given, else it fails with `missing`.
+// The lattice extent along z of a 3D case, in spacings (0 in 2D): channel.width where a channel
+// is given (tank.width, if given too, must equal it), else tank.width; a column or an incline
+// between side walls needs one of them, else it fails with `missing`.
 template <int D>
 int width_spacings(const CaseParams& p, double l0, const char* missing);
 

@@ -82,7 +82,7 @@ CaseExtent build_column(CaseBuild<D>& c) {
     if (info.symmetric) add_gate(c.particles, -L0, -1, ny_gate, e.nz, c.layers, c.wall_layers, l0);
     if (lift) {
       WallMotion<D> m;
-      m.group = 1;
+      m.group = gate_walls;
       m.velocity[1] = p.number("column.gate_speed");
       m.start = 0.0;
       c.settings.wall_motions.push_back(m);

@@ -40,7 +40,9 @@ CaseExtent build_incline(CaseBuild<D>& c) {
   if constexpr (D == 3) hi[2] = e.nz * l0;
   add_fluid_block(c.particles, lo, hi, 0.0, l0, s.density * g * std::cos(theta));
   e.top = depth;
-  add_tank_walls(c.particles, 0.0, nx, 0, e.nz, false, false, c.layers, c.wall_layers, l0);
+  // The floor; in 3D with a channel its side walls too, to half the depth above the layer.
+  const int wall_rows = D == 3 && p.given("channel.width") ? cells(1.5 * depth, l0) : 0;
+  add_tank_walls(c.particles, 0.0, nx, wall_rows, e.nz, false, false, c.layers, c.wall_layers, l0);
   c.info.incline_angle = theta;
   c.info.incline_depth = depth;
   c.info.H0 = depth;

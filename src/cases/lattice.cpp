@@ -2,6 +2,7 @@
 
 #include <fmt/format.h>
 #include <algorithm>
+#include <array>
 #include <cmath>
 
 #include <unistd.h>
@@ -43,18 +44,32 @@ void add_tank_walls(ParticleSet<D>& ps, double x_lo, int nx, int ny, int nz, boo
   for (int k = k_lo; k < k_hi; ++k)
     for (int j = -layers; j < ny; ++j)
       for (int i = i_lo; i < i_hi; ++i) {
-        int depth = -1;
-        if (i < 0) depth = std::max(depth, -i - 1);
-        if (i >= nx) depth = std::max(depth, i - nx);
-        if (j < 0) depth = std::max(depth, -j - 1);
-        if (D == 3 && k < 0) depth = std::max(depth, -k - 1);
-        if (D == 3 && k >= nz) depth = std::max(depth, k - nz);
+        // The walls behind whose faces the site lies: their depths and face bits.
+        const std::array<std::pair<int, std::int32_t>, 5> walls = {
+            {{j < 0 ? -j - 1 : -1, wall_face(1, +1)},
+             {i < 0 ? -i - 1 : -1, wall_face(0, +1)},
+             {i >= nx ? i - nx : -1, wall_face(0, -1)},
+             {D == 3 && k < 0 ? -k - 1 : -1, wall_face(2, +1)},
+             {D == 3 && k >= nz ? k - nz : -1, wall_face(2, -1)}}};
+        int depth = -1, side_depth = -1;
+        std::int32_t faces = 0;
+        for (const auto& [d, face] : walls) {
+          if (d < 0) continue;
+          faces |= face;
+          if (face & (wall_face(2, +1) | wall_face(2, -1)))
+            side_depth = d;
+          else
+            depth = std::max(depth, d);
+        }
+        const int group = side_depth > depth ? side_walls : tank_walls;
+        depth = std::max(depth, side_depth);
         if (depth < 0) continue;  // inside the tank
         Vec<D> x = Vec<D>::zero();
         x[0] = x_lo + (i + 0.5) * l0;
         x[1] = (j + 0.5) * l0;
         if constexpr (D == 3) x[2] = (k + 0.5) * l0;
-        ps.add(x, depth < wall_layers ? Kind::wall : Kind::dummy);
+        const std::size_t id = ps.add(x, depth < wall_layers ? Kind::wall : Kind::dummy, group);
+        ps.integer("wall_faces")[id] = faces;
       }
 }
 
@@ -68,7 +83,8 @@ void add_gate(ParticleSet<D>& ps, double x_face, int direction, int ny, int nz, 
         x[0] = x_face + direction * (i + 0.5) * l0;
         x[1] = (j + 0.5) * l0;
         if constexpr (D == 3) x[2] = (k + 0.5) * l0;
-        ps.add(x, i < wall_layers ? Kind::wall : Kind::dummy, 1);
+        const std::size_t id = ps.add(x, i < wall_layers ? Kind::wall : Kind::dummy, gate_walls);
+        ps.integer("wall_faces")[id] = wall_face(0, -direction);  // facing the column
       }
 }
 

@@ -7,6 +7,7 @@
 
 #include "config/case_params.hpp"
 #include "core/particles.hpp"
+#include "solver/settings.hpp"
 
 namespace granmps {
 
@@ -36,13 +37,15 @@ int whole_spacings(const CaseParams& p, const std::string& key, double length, d
 // Walls of a tank whose inner region is x in [x_lo, x_lo + nx l0], y >= 0 (and z in [0, nz l0]
 // in 3D), up to y = ny l0. A lattice site belongs to the wall whose depth (in layers, 0 at the
 // inner face) is the largest that claims it; the first wall_layers are wall particles, the rest
-// dummies.
+// dummies. Each site records the faces it lies behind (wall_faces: a corner's two or three). The
+// side walls of a 3D tank (the sites deeper in z than in x and y) are wall group side_walls, the
+// rest tank_walls.
 template <int D>
 void add_tank_walls(ParticleSet<D>& ps, double x_lo, int nx, int ny, int nz, bool left, bool right,
                     int layers, int wall_layers, double l0);
 
 // A gate: a wall of `layers` lattice columns starting at x_face and extending away from the
-// column (direction +1 or -1), from the floor to height ny l0; wall group 1.
+// column (direction +1 or -1), from the floor to height ny l0; wall group gate_walls.
 template <int D>
 void add_gate(ParticleSet<D>& ps, double x_face, int direction, int ny, int nz, int layers,
               int wall_layers, double l0);

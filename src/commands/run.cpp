@@ -80,13 +80,18 @@ std::string join_lines(const std::vector<std::string>& v) {
   return s;
 }
 
-const std::vector<std::string>& series_columns() {
-  static const std::vector<std::string> columns = {"t_s",           "t_star",
-                                                   "dt_s",          "ppe_iterations",
-                                                   "ppe_residual",  "viscosity_iterations",
-                                                   "max_speed_m_s", "kinetic_energy",
-                                                   "front_m",       "tip_m",
-                                                   "height_m",      "surface_particles"};
+// The time series' columns; a 3D run adds the front and the height at mid-width and beside the
+// side walls (FlowMeasures).
+std::vector<std::string> series_columns(bool across_width) {
+  std::vector<std::string> columns = {"t_s",           "t_star",
+                                      "dt_s",          "ppe_iterations",
+                                      "ppe_residual",  "viscosity_iterations",
+                                      "max_speed_m_s", "kinetic_energy",
+                                      "front_m",       "tip_m",
+                                      "height_m",      "surface_particles"};
+  if (across_width)
+    for (const char* c : {"front_mid_m", "front_wall_m", "height_mid_m", "height_wall_m"})
+      columns.emplace_back(c);
   return columns;
 }
 
@@ -198,7 +203,7 @@ class CaseRun {
       // Wall motions (a lifted gate) start at release, not while settling.
       solver_.step();
     }
-    if (bc_.settings.wall_motions.empty()) remove_group(ps_, 1);
+    if (bc_.settings.wall_motions.empty()) remove_group(ps_, gate_walls);
     for (std::size_t i = 0; i < ps_.size(); ++i) u[i] = Vec<D>::zero();
     solver_.set_time(0.0);
     solver_.set_dt(solver_.stable_dt());
@@ -211,13 +216,14 @@ class CaseRun {
       pvd_.restore(resume->real_block("run/pvd_times"), split_lines(resume->text("run/pvd_files")));
     if (column()) fs::create_directories(dir_ / "surface");
     if (resume)
-      series_.emplace(CsvWriter::resume(dir_ / "timeseries.csv", series_columns(),
+      series_.emplace(CsvWriter::resume(dir_ / "timeseries.csv", series_columns(across_width()),
                                         static_cast<std::size_t>(st_.series_rows)));
     else
-      series_.emplace(dir_ / "timeseries.csv", series_columns());
+      series_.emplace(dir_ / "timeseries.csv", series_columns(across_width()));
   }
 
   bool column() const { return info_.type == "column"; }
+  bool across_width() const { return D == 3 && info_.width > 0.0; }
   bool front_below_spacing() const {
     return info_.front_thickness > 0.0 && info_.front_thickness < info_.spacing;
   }
@@ -328,9 +334,15 @@ class CaseRun {
   // A row of the time series after a step of dt_used.
   void record(double dt_used) {
     const StepStats& s = solver_.last_stats();
-    series_->row({solver_.time(), solver_.time() / t_ref_, dt_used, double(s.ppe_iterations),
-                  s.ppe_residual, double(s.viscosity_iterations), fm_.max_speed, fm_.kinetic_energy,
-                  fm_.front, fm_.tip, fm_.height, double(s.surface_particles)});
+    std::vector<double> row = {solver_.time(), solver_.time() / t_ref_,
+                               dt_used,        double(s.ppe_iterations),
+                               s.ppe_residual, double(s.viscosity_iterations),
+                               fm_.max_speed,  fm_.kinetic_energy,
+                               fm_.front,      fm_.tip,
+                               fm_.height,     double(s.surface_particles)};
+    if (across_width())
+      row.insert(row.end(), {fm_.front_mid, fm_.front_wall, fm_.height_mid, fm_.height_wall});
+    series_->row(row);
     ++st_.series_rows;
   }
 
@@ -447,6 +459,17 @@ class CaseRun {
       j["front_interpolated_below_spacing"] = front_below_spacing();
     }
     j["height_m"] = fm_.height;
+    if (across_width()) {
+      j["width_m"] = info_.width;
+      j["front_mid_m"] = fm_.front_mid;
+      j["front_wall_m"] = fm_.front_wall;
+      j["height_mid_m"] = fm_.height_mid;
+      j["height_wall_m"] = fm_.height_wall;
+      j["across_width_definition"] =
+          "3D: front_m and height_m are those of the surface averaged over strips one spacing "
+          "wide across the width; _mid_m in the middle strip, _wall_m in the strips beside the "
+          "side walls (docs/method.md, Quantities)";
+    }
     j["kinetic_energy"] = fm_.kinetic_energy;
     j["kinetic_energy_unit"] = D == 2 ? "J/m" : "J";
     j["max_speed_m_s"] = fm_.max_speed;

@@ -38,6 +38,11 @@ enum class Output { yes, no };
 // keeps only the state: at 1e6 particles the rest would cost 64 bytes a particle.
 enum class Lifetime { state, step };
 
+// The bit of the wall face whose inward normal is sign e_axis, in the wall_faces field.
+constexpr std::int32_t wall_face(int axis, int sign) {
+  return std::int32_t{1} << (2 * axis + (sign > 0 ? 0 : 1));
+}
+
 template <typename T>
 struct NamedField {
   std::string name;
@@ -57,6 +62,9 @@ class ParticleSet {
     add_int("id", Output::no);
     add_int("material", Output::no);
     add_int("group", Output::no);  // wall group: 0 fixed walls, 1 gate, ...
+    // The faces of the lattice walls a wall particle belongs to (a corner's to two or three):
+    // bit wall_face(a, +1) for a wall whose inward normal is +e_a, wall_face(a, -1) for -e_a.
+    add_int("wall_faces", Output::no);
   }
   ParticleSet(const ParticleSet&) = delete;
   ParticleSet& operator=(const ParticleSet&) = delete;

@@ -156,18 +156,125 @@ double estimate_spacing(const VtuFrame& frame) {
   return nearest[nearest.size() / 2];
 }
 
-std::array<double, 4> bounding_box(const VtuFrame& frame, bool with_dummy) {
+// The picture's two coordinates, as indices into a point: across (to the right) and up.
+using Axes = std::array<std::size_t, 2>;
+
+Axes picture_axes(RenderView view) {
+  return view == RenderView::top ? Axes{0, 2} : Axes{0, 1};
+}
+
+const std::string& view_name(RenderView view) {
+  return render_view_names()[static_cast<std::size_t>(view)];
+}
+
+// Why the frame cannot be shown in the view (mid-width and top need a 3D frame); empty if it can.
+std::optional<std::string> view_mismatch(const VtuFrame& frame, RenderView view) {
+  if (view == RenderView::side) return std::nullopt;
+  for (const auto& p : frame.points)
+    if (p[2] != 0.0) return std::nullopt;
+  return fmt::format("the {} view needs a 3D run; the frame is 2D (every z is 0)", view_name(view));
+}
+
+double spacing_of(const VtuFrame& frame, const RenderOptions& options) {
+  return options.spacing_m > 0.0 ? options.spacing_m : estimate_spacing(frame);
+}
+
+// particles_in_view with the spacing given (used by mid-width only).
+std::vector<std::size_t> select_particles(const VtuFrame& frame, const RenderOptions& options,
+                                          double spacing) {
+  if (const auto why = view_mismatch(frame, options.picture)) throw std::invalid_argument(*why);
   const auto& kind = kinds(frame);
+  const auto& p = frame.points;
   constexpr double inf = std::numeric_limits<double>::infinity();
-  std::array<double, 4> box{inf, inf, -inf, -inf};
-  for (std::size_t i = 0; i < frame.points.size(); ++i) {
-    if (!with_dummy && !fluid_kind(kind[i]) && !wall_kind(kind[i])) continue;
-    box[0] = std::min(box[0], frame.points[i][0]);
-    box[1] = std::min(box[1], frame.points[i][1]);
-    box[2] = std::max(box[2], frame.points[i][0]);
-    box[3] = std::max(box[3], frame.points[i][1]);
+  // The z taken in: all, except for mid-width the slab of half a spacing either side of the
+  // fluid's mid-plane. The slab is closed, with a margin for rounding: a lattice with an even
+  // number of layers across has two at exactly half a spacing, and both are drawn (they
+  // coincide in x-y) rather than neither.
+  double z_lo = -inf, z_hi = inf;
+  if (options.picture == RenderView::mid_width) {
+    double fluid_lo = inf, fluid_hi = -inf;
+    for (std::size_t i = 0; i < p.size(); ++i) {
+      if (!fluid_kind(kind[i])) continue;
+      fluid_lo = std::min(fluid_lo, p[i][2]);
+      fluid_hi = std::max(fluid_hi, p[i][2]);
+    }
+    if (!(fluid_hi >= fluid_lo))
+      throw std::runtime_error("no fluid particles to place the mid-width plane");
+    const double z_mid = 0.5 * (fluid_lo + fluid_hi);
+    const double half = 0.5 * spacing * (1.0 + 1e-6);
+    z_lo = z_mid - half;
+    z_hi = z_mid + half;
   }
-  return box;
+  const auto in_slab = [&](std::size_t i) { return p[i][2] >= z_lo && p[i][2] <= z_hi; };
+
+  std::vector<std::size_t> drawn;
+  if (options.show_dummy && options.picture != RenderView::top)
+    for (std::size_t i = 0; i < p.size(); ++i)
+      if (!fluid_kind(kind[i]) && !wall_kind(kind[i]) && in_slab(i)) drawn.push_back(i);
+  for (std::size_t i = 0; i < p.size(); ++i)
+    if (wall_kind(kind[i]) && in_slab(i)) drawn.push_back(i);
+  std::vector<std::size_t> fluid;
+  for (std::size_t i = 0; i < p.size(); ++i)
+    if (fluid_kind(kind[i]) && in_slab(i)) fluid.push_back(i);
+  // The axis pointing at the viewer: the nearest particles are drawn last.
+  const std::size_t toward_viewer = options.picture == RenderView::top ? 1 : 2;
+  std::stable_sort(fluid.begin(), fluid.end(), [&](std::size_t a, std::size_t b) {
+    return p[a][toward_viewer] < p[b][toward_viewer];
+  });
+  drawn.insert(drawn.end(), fluid.begin(), fluid.end());
+  return drawn;
+}
+
+// The top view colours the fluid by this instead of a field.
+const RenderField deposit_height{"height", "deposit height", "m", false};
+
+// A frame ready to be laid out: what colours the fluid, the particles drawn and their extent.
+struct Scene {
+  const RenderField* field;
+  double spacing;                  // m: options.spacing_m or the estimate
+  std::vector<double> values;      // the colouring, per particle
+  std::vector<std::size_t> drawn;  // in drawing order
+  Axes axes;
+  std::array<double, 4> box;  // of the drawn particles, in the picture's coordinates
+};
+
+Scene make_scene(const VtuFrame& frame, const RenderOptions& options) {
+  Scene s;
+  const bool top = options.picture == RenderView::top;
+  s.field = top ? &deposit_height : &render_field(options.field);
+  s.spacing = spacing_of(frame, options);
+  s.drawn = select_particles(frame, options, s.spacing);
+  if (top) {
+    // A particle's centre is half a spacing below the top of the layer it makes.
+    for (const auto& p : frame.points) s.values.push_back(p[1] + 0.5 * s.spacing);
+  } else {
+    s.values = field_values(frame, *s.field);
+  }
+  if (s.values.size() != frame.points.size())
+    throw std::runtime_error(fmt::format("{} has {} values for {} particles", s.field->name,
+                                         s.values.size(), frame.points.size()));
+  s.axes = picture_axes(options.picture);
+  constexpr double inf = std::numeric_limits<double>::infinity();
+  s.box = {inf, inf, -inf, -inf};
+  for (const std::size_t i : s.drawn) {
+    const double a = frame.points[i][s.axes[0]], b = frame.points[i][s.axes[1]];
+    s.box = {std::min(s.box[0], a), std::min(s.box[1], b), std::max(s.box[2], a),
+             std::max(s.box[3], b)};
+  }
+  return s;
+}
+
+// The frame's own colour range: the field's robust range, or for the top view the deposit
+// height from the floor (0) to the highest fluid particle.
+std::optional<ColourRange> scene_range(const VtuFrame& frame, const RenderOptions& options,
+                                       const Scene& s) {
+  if (options.picture != RenderView::top) return robust_range(frame, *s.field);
+  const auto& kind = kinds(frame);
+  std::optional<ColourRange> range;
+  for (std::size_t i = 0; i < s.values.size(); ++i)
+    if (fluid_kind(kind[i]) && std::isfinite(s.values[i]))
+      range = ColourRange{0.0, range ? std::max(range->max, s.values[i]) : s.values[i]};
+  return range;
 }
 
 using Surface = std::unique_ptr<cairo_surface_t, decltype(&cairo_surface_destroy)>;
@@ -216,13 +323,13 @@ bool on_path(const std::string& program) {
   }
 }
 
-// Removes <field>_NNNNN.png and <field>.mp4 left by an earlier render, so that the pictures
+// Removes <stem>_NNNNN.png and <stem>.mp4 left by an earlier render, so that the pictures
 // directory (and the movie ffmpeg builds from the numbered sequence) holds this series only.
-void remove_old_pictures(const fs::path& dir, const std::string& field) {
-  fs::remove(dir / (field + ".mp4"));
+void remove_old_pictures(const fs::path& dir, const std::string& stem) {
+  fs::remove(dir / (stem + ".mp4"));
   for (const auto& entry : fs::directory_iterator(dir)) {
     const std::string name = entry.path().filename().string();
-    const std::string prefix = field + "_";
+    const std::string prefix = stem + "_";
     if (name.size() != prefix.size() + 9 || !name.starts_with(prefix) || !name.ends_with(".png"))
       continue;
     const std::string_view digits = std::string_view(name).substr(prefix.size(), 5);
@@ -240,10 +347,7 @@ struct ColourAxis {
   double lo, hi;
 };
 
-ColourAxis colour_axis(const VtuFrame& frame, const RenderField& field,
-                       const RenderOptions& options) {
-  std::optional<ColourRange> range = options.range;
-  if (!range) range = robust_range(frame, field);
+ColourAxis colour_axis(const RenderField& field, std::optional<ColourRange> range) {
   if (!range) range = ColourRange{field.log_scale ? 1.0 : 0.0, 1.0};
   double c_lo = axis_value(field, range->min), c_hi = axis_value(field, range->max);
   if (!std::isfinite(c_lo) || !std::isfinite(c_hi))
@@ -255,7 +359,8 @@ ColourAxis colour_axis(const VtuFrame& frame, const RenderField& field,
 
 // Where the view lands in the picture: its size in pixels and the map from metres to pixels.
 struct Layout {
-  std::array<double, 4> view;  // m: {x_min, y_min, x_max, y_max}
+  std::array<double, 4> view;  // m: {across_min, up_min, across_max, up_max}
+  Axes axes;                   // which coordinates of a point are across and up
   double spacing;              // m, the disc diameter
   double w_m, h_m;             // the view with its padding, m
   int width, height;           // px
@@ -265,10 +370,11 @@ struct Layout {
   double py(double y) const { return oy + (view[3] - y) * scale; }
 };
 
-Layout picture_layout(const VtuFrame& frame, const RenderOptions& options) {
+Layout picture_layout(const Scene& scene, const RenderOptions& options) {
   Layout l;
-  l.spacing = options.spacing_m > 0.0 ? options.spacing_m : estimate_spacing(frame);
-  l.view = options.view.value_or(bounding_box(frame, options.show_dummy));
+  l.spacing = scene.spacing;
+  l.axes = scene.axes;
+  l.view = options.view.value_or(scene.box);
   const auto& view = l.view;
   if (!(view[2] >= view[0] && view[3] >= view[1])) throw std::runtime_error("no particles to draw");
   if (!(l.spacing > 0.0)) l.spacing = std::max({view[2] - view[0], view[3] - view[1], 1.0}) / 100.0;
@@ -286,34 +392,32 @@ Layout picture_layout(const VtuFrame& frame, const RenderOptions& options) {
   return l;
 }
 
-// Particles: boundary discs first, then the fluid in order of z, so that in a 3D projection the
-// particles nearest a viewer on the +z side end on top.
+// The scene's particles in its order: each run of boundary particles of one kind as one grey
+// path, each fluid particle in its own colour.
 void draw_particles(cairo_t* cr, const VtuFrame& frame, const std::vector<double>& kind,
-                    const std::vector<double>& values, const RenderField& field,
-                    const ColourAxis& axis, const Layout& l, bool show_dummy) {
+                    const Scene& scene, const ColourAxis& axis, const Layout& l) {
   const double r_px = std::max(0.5 * l.spacing * l.scale, 0.6);
   const auto disc = [&](std::size_t i) {
+    const auto& p = frame.points[i];
     cairo_new_sub_path(cr);
-    cairo_arc(cr, l.px(frame.points[i][0]), l.py(frame.points[i][1]), r_px, 0.0,
-              2.0 * std::numbers::pi);
+    cairo_arc(cr, l.px(p[l.axes[0]]), l.py(p[l.axes[1]]), r_px, 0.0, 2.0 * std::numbers::pi);
   };
-  const auto draw_boundary = [&](bool walls, const Rgb& colour) {
-    for (std::size_t i = 0; i < kind.size(); ++i)
-      if (!fluid_kind(kind[i]) && wall_kind(kind[i]) == walls) disc(i);
-    set_colour(cr, colour);
-    cairo_fill(cr);
-  };
-  if (show_dummy) draw_boundary(false, dummy_grey);
-  draw_boundary(true, wall_grey);
-  std::vector<std::size_t> fluid;
-  for (std::size_t i = 0; i < kind.size(); ++i)
-    if (fluid_kind(kind[i])) fluid.push_back(i);
-  std::stable_sort(fluid.begin(), fluid.end(), [&](std::size_t a, std::size_t b) {
-    return frame.points[a][2] < frame.points[b][2];
-  });
-  for (const std::size_t i : fluid) {
-    set_colour(cr, colour_at((axis_value(field, values[i]) - axis.lo) / (axis.hi - axis.lo)));
-    disc(i);
+  const auto& drawn = scene.drawn;
+  for (std::size_t k = 0; k < drawn.size();) {
+    const std::size_t i = drawn[k];
+    if (fluid_kind(kind[i])) {
+      const double c = axis_value(*scene.field, scene.values[i]);
+      set_colour(cr, colour_at((c - axis.lo) / (axis.hi - axis.lo)));
+      disc(i);
+      cairo_fill(cr);
+      ++k;
+      continue;
+    }
+    const bool wall = wall_kind(kind[i]);
+    for (; k < drawn.size() && !fluid_kind(kind[drawn[k]]) && wall_kind(kind[drawn[k]]) == wall;
+         ++k)
+      disc(drawn[k]);
+    set_colour(cr, wall ? wall_grey : dummy_grey);
     cairo_fill(cr);
   }
 }
@@ -321,8 +425,10 @@ void draw_particles(cairo_t* cr, const VtuFrame& frame, const std::vector<double
 // Title and time.
 void draw_title(cairo_t* cr, const VtuFrame& frame, const RenderField& field,
                 const RenderOptions& options, const Layout& l) {
-  const std::string heading =
-      options.title.empty() ? field.label : options.title + ": " + field.label;
+  std::string what = field.label;
+  if (options.picture == RenderView::mid_width) what += ", mid-width slice";
+  if (options.picture == RenderView::top) what += ", top view";
+  const std::string heading = options.title.empty() ? what : options.title + ": " + what;
   draw_text(cr, margin_px, 36.0, heading, 20.0, Align::left, true);
   std::string time = fmt::format("t = {:.4f} s", frame.time);
   if (options.time_unit_s > 0.0)
@@ -453,16 +559,34 @@ std::optional<ColourRange> robust_range(const VtuFrame& frame, const RenderField
   return ColourRange{lo, hi};
 }
 
+const std::vector<std::string>& render_view_names() {
+  static const std::vector<std::string> names = {"side", "mid-width", "top"};
+  return names;
+}
+
+RenderView render_view(const std::string& name) {
+  const auto& names = render_view_names();
+  std::string valid;
+  for (std::size_t i = 0; i < names.size(); ++i) {
+    if (names[i] == name) return static_cast<RenderView>(i);
+    valid += (valid.empty() ? "" : ", ") + names[i];
+  }
+  throw std::invalid_argument(fmt::format("unknown view \"{}\"; valid views: {}", name, valid));
+}
+
+std::vector<std::size_t> particles_in_view(const VtuFrame& frame, const RenderOptions& options) {
+  const bool needs_spacing = options.picture == RenderView::mid_width;
+  return select_particles(frame, options, needs_spacing ? spacing_of(frame, options) : 0.0);
+}
+
 void render_frame_png(const VtuFrame& frame, const RenderOptions& options, const fs::path& png) {
-  const RenderField& field = render_field(options.field);
+  // An unknown field or a 2D frame in a 3D view (std::invalid_argument) passes unwrapped.
   try {
-    const std::vector<double> values = field_values(frame, field);
+    const Scene scene = make_scene(frame, options);
     const auto& kind = kinds(frame);
-    if (values.size() != frame.points.size())
-      throw std::runtime_error(fmt::format("{} has {} values for {} particles", field.name,
-                                           values.size(), frame.points.size()));
-    const ColourAxis axis = colour_axis(frame, field, options);
-    const Layout layout = picture_layout(frame, options);
+    const ColourAxis axis = colour_axis(
+        *scene.field, options.range ? options.range : scene_range(frame, options, scene));
+    const Layout layout = picture_layout(scene, options);
 
     Surface surface(cairo_image_surface_create(CAIRO_FORMAT_RGB24, layout.width, layout.height),
                     &cairo_surface_destroy);
@@ -471,11 +595,11 @@ void render_frame_png(const VtuFrame& frame, const RenderOptions& options, const
     cairo_set_antialias(cr, CAIRO_ANTIALIAS_GOOD);
     cairo_set_source_rgb(cr, 1.0, 1.0, 1.0);
     cairo_paint(cr);
-    draw_particles(cr, frame, kind, values, field, axis, layout, options.show_dummy);
-    draw_title(cr, frame, field, options, layout);
+    draw_particles(cr, frame, kind, scene, axis, layout);
+    draw_title(cr, frame, *scene.field, options, layout);
     const double x1 = draw_length_scale(cr, layout);
-    draw_key(cr, layout, x1, options.show_dummy);
-    draw_colour_bar(cr, field, axis, layout);
+    draw_key(cr, layout, x1, options.show_dummy && options.picture != RenderView::top);
+    draw_colour_bar(cr, *scene.field, axis, layout);
 
     cairo_surface_flush(surface.get());
     if (cairo_status(cr) != CAIRO_STATUS_SUCCESS)
@@ -489,13 +613,17 @@ void render_frame_png(const VtuFrame& frame, const RenderOptions& options, const
   }
 }
 
-int render_run(const fs::path& run_dir, const std::string& field_name, bool quiet) {
+int render_run(const fs::path& run_dir, const std::string& field_name, RenderView view,
+               bool quiet) {
   const auto error = [](const std::string& what, int code) {
     fmt::print(stderr, "granmps render: {}\n", what);
     return code;
   };
   if (!fs::is_directory(run_dir))
     return error(fmt::format("{}: no such run directory", run_dir.string()), exit_usage);
+  if (view == RenderView::top && field_name != RenderOptions{}.field)
+    return error("the top view is coloured by the deposit height; --field does not apply",
+                 exit_usage);
   const RenderField* field = nullptr;
   try {
     field = &render_field(field_name);
@@ -513,6 +641,7 @@ int render_run(const fs::path& run_dir, const std::string& field_name, bool quie
 
     RenderOptions options;
     options.field = field->name;
+    options.picture = view;
     options.title = fs::canonical(run_dir).filename().string();
     const fs::path summary_file = run_dir / "summary.json";
     if (fs::exists(summary_file)) {
@@ -531,42 +660,49 @@ int render_run(const fs::path& run_dir, const std::string& field_name, bool quie
       }
     }
 
-    // First pass: one colour range and one view for the whole series.
+    // First pass: one colour range and one region for the whole series.
     std::optional<ColourRange> range;
     constexpr double inf = std::numeric_limits<double>::infinity();
-    std::array<double, 4> view{inf, inf, -inf, -inf};
+    std::array<double, 4> region{inf, inf, -inf, -inf};
     for (const auto& [time, file] : entries) {
       const VtuFrame frame = read_vtu(run_dir / file);
-      if (const auto r = robust_range(frame, *field))
+      if (const auto why = view_mismatch(frame, view))
+        return error(fmt::format("{}: {}", (run_dir / file).string(), *why), exit_usage);
+      const Scene scene = make_scene(frame, options);
+      if (const auto r = scene_range(frame, options, scene))
         range =
             range ? ColourRange{std::min(range->min, r->min), std::max(range->max, r->max)} : *r;
-      const auto box = bounding_box(frame, options.show_dummy);
-      view = {std::min(view[0], box[0]), std::min(view[1], box[1]), std::max(view[2], box[2]),
-              std::max(view[3], box[3])};
+      const auto& box = scene.box;
+      region = {std::min(region[0], box[0]), std::min(region[1], box[1]),
+                std::max(region[2], box[2]), std::max(region[3], box[3])};
     }
     options.range = range;
-    options.view = view;
+    options.view = region;
 
+    // One series of pictures per field and view.
+    const std::string stem = view == RenderView::side  ? field->name
+                             : view == RenderView::top ? "height_top"
+                                                       : field->name + "_" + view_name(view);
     const fs::path pictures = run_dir / "pictures";
     fs::create_directories(pictures);
-    remove_old_pictures(pictures, field->name);
+    remove_old_pictures(pictures, stem);
     if (!quiet)
-      fmt::print(stderr, "granmps render: {} frames of {} -> {}\n", entries.size(), field->name,
+      fmt::print(stderr, "granmps render: {} frames of {} -> {}\n", entries.size(), stem,
                  pictures.string());
     for (std::size_t i = 0; i < entries.size(); ++i)
       render_frame_png(read_vtu(run_dir / entries[i].second), options,
-                       pictures / fmt::format("{}_{:05d}.png", field->name, i));
+                       pictures / fmt::format("{}_{:05d}.png", stem, i));
 
-    const fs::path movie = pictures / (field->name + ".mp4");
+    const fs::path movie = pictures / (stem + ".mp4");
     if (!on_path("ffmpeg")) {
       fmt::print(stderr, "granmps render: ffmpeg is not on PATH; skipped the movie {}\n",
                  movie.string());
       return exit_ok;
     }
-    const int rc = run_external({"ffmpeg", "-nostdin", "-y", "-loglevel", "error", "-framerate",
-                                 std::to_string(movie_fps), "-i",
-                                 (pictures / (field->name + "_%05d.png")).string(), "-c:v",
-                                 "libx264", "-pix_fmt", "yuv420p", movie.string()});
+    const int rc =
+        run_external({"ffmpeg", "-nostdin", "-y", "-loglevel", "error", "-framerate",
+                      std::to_string(movie_fps), "-i", (pictures / (stem + "_%05d.png")).string(),
+                      "-c:v", "libx264", "-pix_fmt", "yuv420p", movie.string()});
     if (rc != 0)
       return error(fmt::format("ffmpeg failed (exit status {}) making {}", rc, movie.string()),
                    exit_io);

@@ -56,24 +56,23 @@ void Solver<D>::select_ppe_unknowns() {
   for (std::size_t i = 0; i < n; ++i)
     u_div_[i] = is_fluid(kind[i]) ? u_star_[i] : u_star_[i] + dt * s_.gravity;
   // A wall under Coulomb friction lets the material slide along it: the divergence sees each of
-  // its particles moving, in the wall's tangent plane, with the material beside it (the kernel-
-  // weighted mean of u* over its fluid neighbours; normal: towards them), so that sliding over the
+  // its particles moving, in the wall's tangent plane (of its wall_faces), with the material beside
+  // it (the kernel-weighted mean of u* over its fluid neighbours), so that sliding over the
   // wall's lattice reads as neither compression nor expansion (docs/method.md, Walls).
-  if (s_.wall_friction != WallFriction::coulomb) return;
-  const auto slips = coulomb_base();
+  if (!walls_slip()) return;
+  const auto slips = slipping_wall();
+  const auto& faces = ps_.integer("wall_faces");
   neighbors_.parallel_for_each([&](std::size_t i) {
     if (!slips(i)) return;
     double sum_w = 0.0;
-    Vec<D> mean = Vec<D>::zero(), normal = Vec<D>::zero();
-    nb.for_each(i, k_gradient_.re, fluid, [&](std::size_t j, const Vec<D>& rij, double, double w) {
+    Vec<D> mean = Vec<D>::zero();
+    nb.for_each(i, k_gradient_.re, fluid, [&](std::size_t j, const Vec<D>&, double, double w) {
       sum_w += w;
       mean += w * u_star_[j];
-      normal += w * rij;
     });
     if (sum_w == 0.0) return;
-    normal = (1.0 / norm(normal)) * normal;
-    const Vec<D> relative = (1.0 / sum_w) * mean - u_div_[i];
-    u_div_[i] += relative - dot(relative, normal) * normal;
+    for (int a = 0; a < D; ++a)  // the components along the normals of its faces stay the wall's
+      if (!(faces[i] & (wall_face(a, +1) | wall_face(a, -1)))) u_div_[i][a] = mean[a] / sum_w;
   });
 }
 

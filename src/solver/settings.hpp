@@ -14,10 +14,15 @@ enum class ViscosityScheme { implicit, explicit_ };
 enum class PpeSource { mixed, pnd };
 enum class WallFriction { no_slip, coulomb };
 
+// The wall groups that the case builders assign and the walls' laws read: the tank (its floor and
+// end walls, and in 3D its side walls unless they are a channel's), a gate, and the side walls
+// of a 3D tank.
+enum WallGroup : int { tank_walls = 0, gate_walls = 1, side_walls = 2 };
+
 // A wall group moves with a prescribed velocity between start and stop times (a lifted gate).
 template <int D>
 struct WallMotion {
-  int group = 1;
+  int group = gate_walls;
   Vec<D> velocity = Vec<D>::zero();  // m/s
   double start = 0.0;                // s
   double stop = 1e300;               // s
@@ -70,13 +75,14 @@ struct SolverSettings {
   Preconditioner viscosity_preconditioner = Preconditioner::jacobi;  // of the viscous solves
   MatrixPrecision matrix_precision = MatrixPrecision::single;        // of both systems' entries
 
-  // The side walls of a 2D channel (docs/method.md, Channels): the drag 2 mu_w p+ / W against
-  // the velocity; width 0: none.
+  // The side walls of a channel (docs/method.md, Channels): in 2D the drag 2 mu_w p+ / W against
+  // the velocity, in 3D Coulomb friction on the side walls (wall group 2); width 0: none.
   double channel_width = 0.0;          // W, m
   double channel_wall_friction = 0.0;  // mu_w of the material on the side walls
 
+  // The tank's walls (group 0, and group 2 without a 3D channel): no slip, or Coulomb friction.
   WallFriction wall_friction = WallFriction::no_slip;
-  double wall_friction_coefficient = 0.0;  // mu_w (Coulomb), on the group-0 walls
+  double wall_friction_coefficient = 0.0;  // mu_w (Coulomb)
   std::vector<WallMotion<D>> wall_motions;
 
   Box<D> domain;  // particles leaving it stop the run

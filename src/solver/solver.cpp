@@ -31,6 +31,8 @@ Solver<D>::Solver(ParticleSet<D>& particles, SolverSettings<D> settings,
        {"number_density", "shear_rate", "I", "mu", "eta", "phi", "tau_xy", "p_plus"})
     if (!ps_.has(name)) ps_.add_scalar(name, Output::yes, Lifetime::step);
   if (!ps_.has("free_surface")) ps_.add_int("free_surface");
+  if (walls_slip() && !ps_.has("wall_shear_stress"))
+    ps_.add_scalar("wall_shear_stress", Output::yes, Lifetime::step);
   dt_ = s_.dt_initial > 0.0 ? s_.dt_initial : stable_dt();
   system_.set_precision(s_.matrix_precision);
 }
@@ -135,10 +137,9 @@ void Solver<D>::update_rheology() {
   auto& tau_xy = ps_.scalar("tau_xy");
   const auto pressure_carrier = this->pressure_carrier();
   const std::size_t n = ps_.size();
-  // A constant viscosity needs neither |gamma| nor p+ (unless Coulomb walls read p+): they are
+  // A constant viscosity needs neither |gamma| nor p+ (unless slipping walls read p+): they are
   // then computed only for the steps whose state is written.
-  if (!rheology_->depends_on_flow() && !diagnostics_due_ &&
-      s_.wall_friction != WallFriction::coulomb) {
+  if (!rheology_->depends_on_flow() && !diagnostics_due_ && !walls_slip()) {
     const double eta_fluid = rheology_->evaluate(0.0, 0.0).eta;
 #pragma omp parallel for schedule(static)
     for (std::size_t i = 0; i < n; ++i) eta[i] = is_fluid(kind[i]) ? eta_fluid : 0.0;
@@ -165,7 +166,7 @@ void Solver<D>::update_rheology() {
   // drive the viscosity, and the velocity gradient, for |gamma|. |gamma| sees the walls as the
   // viscous term does (predict_velocity): mirrored, except the base under Coulomb friction,
   // where the material may slip.
-  const auto slips = coulomb_base();
+  const auto slips = slipping_wall();
   const auto no_slip_wall = [&](std::size_t j) { return !is_fluid(kind[j]) && !slips(j); };
   neighbors_.parallel_for_each([&](std::size_t i) {
     if (!is_fluid(kind[i])) {

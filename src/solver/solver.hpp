@@ -125,13 +125,30 @@ class Solver {
       return is_fluid(kind[j]) || (is_wall(kind[j]) && !surface[j]);
     };
   }
-  // Whether particle j is a wall particle of the base under Coulomb friction, where the material
-  // may slip: it carries friction instead of viscous stress, and |gamma| does not mirror it.
-  auto coulomb_base() {
-    return [coulomb = s_.wall_friction == WallFriction::coulomb, &kind = ps_.kind(),
-            &group = ps_.integer("group")](std::size_t j) {
-      return coulomb && !is_fluid(kind[j]) && group[j] == 0;
+  // The Coulomb friction coefficient of the wall faces along each axis (wall_faces), negative
+  // where they hold (no slip): the tank's walls under material.wall_friction = "coulomb", and the
+  // side walls (z) of a 3D channel.
+  std::array<double, D> face_friction() const {
+    std::array<double, D> mu;
+    mu.fill(s_.wall_friction == WallFriction::coulomb ? s_.wall_friction_coefficient : -1.0);
+    if (D == 3 && s_.channel_width > 0.0) mu[D - 1] = s_.channel_wall_friction;
+    return mu;
+  }
+  // Whether particle j is a wall particle on which the material slips: every face it lies behind
+  // slips (a gate holds). A slipping wall carries friction instead of viscous stress
+  // (apply_wall_friction), and |gamma| does not mirror it.
+  auto slipping_wall() {
+    return [mu = face_friction(), &kind = ps_.kind(), &group = ps_.integer("group"),
+            &faces = ps_.integer("wall_faces")](std::size_t j) {
+      if (is_fluid(kind[j]) || group[j] == gate_walls || faces[j] == 0) return false;
+      for (int a = 0; a < D; ++a)
+        if ((faces[j] & (wall_face(a, +1) | wall_face(a, -1))) && mu[a] < 0.0) return false;
+      return true;
     };
+  }
+  // Whether any wall slips (face_friction).
+  bool walls_slip() const {
+    return s_.wall_friction == WallFriction::coulomb || (D == 3 && s_.channel_width > 0.0);
   }
   // Runs one phase of the step and adds its wall time to stats_.phase_seconds.
   template <typename F>

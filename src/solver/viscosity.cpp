@@ -3,6 +3,7 @@
 #include <fmt/format.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 
 #include "solver/assembly.hpp"
@@ -38,11 +39,12 @@ auto pair_viscosity(const std::vector<std::int32_t>& kind, const Slips& slips,
 // (Jop, Forterre & Pouliquen 2005; docs/method.md, Channels), taken implicitly so that it can
 // stop a particle and never reverse it. Below the slip speed where K would exceed
 // 4 eta_max / W^2 (the drag of a layer at eta_max sheared across the half-width) K stays there,
-// the cap of the rheology's viscosity carried over to the walls. Zero without a channel.
+// the cap of the rheology's viscosity carried over to the walls. Zero without a channel and in
+// 3D.
 template <int D>
 auto side_wall_drag(const std::vector<Vec<D>>& u, const std::vector<double>& p_plus,
                     const SolverSettings<D>& s, double max_viscosity) {
-  const double W = s.channel_width;
+  const double W = D == 2 ? s.channel_width : 0.0;  // a 3D channel has its walls (slip_friction)
   const double coef = W > 0.0 ? 2.0 * s.channel_wall_friction / W : 0.0;  // 1/m
   const double cap = W > 0.0 ? 4.0 * max_viscosity / (W * W) : 0.0;       // kg/(m^3 s)
   return [&u, &p_plus, coef, cap](std::size_t i) {
@@ -58,7 +60,7 @@ auto side_wall_drag(const std::vector<Vec<D>>& u, const std::vector<double>& p_p
 template <int D>
 void Solver<D>::predict_velocity() {
   const Neighborhood<D> nb{neighbors_, ps_.position()};
-  const auto slips = coulomb_base();
+  const auto slips = slipping_wall();
   const auto viscosity = pair_viscosity(ps_.kind(), slips, ps_.scalar("eta"));
   const auto drag =
       side_wall_drag<D>(ps_.velocity(), ps_.scalar("p_plus"), s_, rheology_->max_viscosity());
@@ -67,57 +69,75 @@ void Solver<D>::predict_velocity() {
     predict_explicit(nb, viscosity, drag);
   else
     predict_implicit(nb, viscosity, drag);
-  if (s_.wall_friction == WallFriction::coulomb) apply_wall_friction(nb);
+  if (walls_slip()) apply_wall_friction(nb);
 }
 
 // Coulomb friction on the slip walls (docs/method.md, Walls), after the viscous prediction: each
-// particle within the Laplacian radius of the wall takes its share s_i of the wall's shear
-// stress mu_w p_w, s_i = 2d/(lambda n0) sum_j w r / wall_pair_sum (1/m) over its wall pairs, so
-// that over a flat lattice wall the shares s_i l0 of a column of particles add up to one. p_w is
-// the pressure at the wall face below the particle: p+ extrapolated over the distance to the face
-// (half a spacing beyond the nearest wall layer) by the hydrostatic gradient rho g . n, as the
-// pressure equation's boundary extrapolates. The impulse dt mu_w p_w s_i / rho opposes the slip,
-// the velocity relative to the wall in its tangent plane (normal n: the direction of
-// sum_j w r_ji), and stops it at most: the implicit Coulomb law, which never reverses a
-// particle. The normal velocity is the pressure's.
+// particle within the Laplacian radius of a wall takes its share s_i of the wall's shear stress
+// mu_w p_w, s_i = 2d/(lambda n0) sum_j w r / wall_pair_sum (1/m) over its pairs with that wall
+// (the wall particles behind that face, wall_faces), so that over a flat lattice wall the shares
+// s_i l0 of a column of particles add up to one. p_w is the pressure at the wall face: p+
+// extrapolated over the distance to the face (half a spacing beyond the nearest wall layer) by the
+// hydrostatic gradient rho g . n, as the pressure equation's boundary extrapolates. The impulse dt
+// mu_w p_w s_i / rho opposes the slip, the velocity relative to the walls in the wall's tangent
+// plane, and stops it at most: the implicit Coulomb law, which never reverses a particle. The
+// normal velocity is the pressure's. In a corner the walls act one after the other, in the order
+// of their axes. wall_shear_stress records the stress exerted (Pa).
 template <int D>
 void Solver<D>::apply_wall_friction(const Neighborhood<D>& nb) {
   const auto& kind = ps_.kind();
   const auto& u = ps_.velocity();
   const auto& p_plus = ps_.scalar("p_plus");
-  const auto slips = coulomb_base();
+  const auto& faces = ps_.integer("wall_faces");
+  const auto friction = face_friction();
+  const auto slips = slipping_wall();
   const double share = 2.0 * D /
                        (k_laplacian_.lambda * k_laplacian_.n0 *
                         k_laplacian_.wall_pair_sum);  // s_i per unit sum_j w r, 1/m^2
-  const double impulse_per_pressure = dt_ * s_.wall_friction_coefficient * share / s_.density;
+  const double impulse_per_pressure = dt_ * share / s_.density;
+  auto& wall_stress = ps_.scalar("wall_shear_stress");
   neighbors_.parallel_for_each([&](std::size_t i) {
+    wall_stress[i] = 0.0;
     if (!is_fluid(kind[i])) return;
-    double sum_wr = 0.0, sum_w = 0.0;
-    Vec<D> normal = Vec<D>::zero(), u_wall = Vec<D>::zero();
+    // Per wall (by the axis of its normal): sum_j mu_w w r, the normal's sign, the distance to
+    // its nearest layer.
+    std::array<double, D> sum_mu_wr{}, nearest{}, sign{};
+    nearest.fill(k_laplacian_.re);
+    double sum_w = 0.0;
+    Vec<D> u_wall = Vec<D>::zero();
     nb.for_each(i, k_laplacian_.re, slips,
                 [&](std::size_t j, const Vec<D>& rij, double r2, double w) {
-                  sum_wr += w * std::sqrt(r2);
+                  for (std::size_t a = 0; a < D; ++a) {  // the faces the wall particle is behind
+                    const int axis = static_cast<int>(a);
+                    const bool lower = faces[j] & wall_face(axis, +1);
+                    if (!lower && !(faces[j] & wall_face(axis, -1))) continue;
+                    sum_mu_wr[a] += friction[a] * w * std::sqrt(r2);
+                    sign[a] = lower ? 1.0 : -1.0;
+                    nearest[a] = std::min(nearest[a], std::abs(rij[a]));
+                  }
                   sum_w += w;
-                  normal -= w * rij;
                   u_wall += w * u[j];
                 });
     if (sum_w == 0.0) return;
     u_wall = (1.0 / sum_w) * u_wall;
-    normal = (1.0 / norm(normal)) * normal;
-    double nearest = k_laplacian_.re;  // normal distance to the nearest wall layer, m
-    nb.for_each(i, k_laplacian_.re, slips, [&](std::size_t, const Vec<D>& rij, double, double) {
-      nearest = std::min(nearest, -dot(rij, normal));
-    });
-    const double to_face = std::max(nearest - 0.5 * s_.spacing, 0.0);
-    const double p_wall =
-        p_plus[i] + s_.density * std::max(-dot(s_.gravity, normal), 0.0) * to_face;
-    const Vec<D> relative = u_star_[i] - u_wall;
-    const Vec<D> normal_part = dot(relative, normal) * normal;
-    const Vec<D> slip = relative - normal_part;
-    const double speed = norm(slip);
-    const double impulse = impulse_per_pressure * p_wall * sum_wr;  // m/s
-    const double kept = speed > impulse ? 1.0 - impulse / speed : 0.0;
-    u_star_[i] = u_wall + normal_part + kept * slip;
+    Vec<D> relative = u_star_[i] - u_wall;
+    for (std::size_t a = 0; a < D; ++a) {
+      if (sum_mu_wr[a] == 0.0) continue;
+      const double to_face = std::max(nearest[a] - 0.5 * s_.spacing, 0.0);
+      const double p_wall =
+          p_plus[i] + s_.density * std::max(-sign[a] * s_.gravity[a], 0.0) * to_face;
+      Vec<D> slip = relative;
+      slip[a] = 0.0;
+      const double speed = norm(slip);
+      const double impulse = impulse_per_pressure * p_wall * sum_mu_wr[a];  // m/s
+      const double kept = speed > impulse ? 1.0 - impulse / speed : 0.0;
+      // The stress the wall exerts here: mu_w p_w while sliding, less where it holds.
+      if (impulse > 0.0) wall_stress[i] += std::min(speed / impulse, 1.0) * friction[a] * p_wall;
+      slip = kept * slip;
+      slip[a] = relative[a];
+      relative = slip;
+    }
+    u_star_[i] = u_wall + relative;
   });
 }
 
