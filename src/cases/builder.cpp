@@ -82,8 +82,9 @@ BuiltCase<D> build_case_unchecked(const CaseParams& p, ParticleSet<D>& ps) {
   const RheologyLaw& law = rheology_law(p.string("material.rheology"));
   s.density = law.density(p);
   bc.rheology = law.make(p);
-  s.wall_friction = p.choice<WallFriction>("material.wall_friction");
-  s.wall_friction_coefficient = p.number("material.wall_friction_coefficient");
+  s.face_friction.fill(p.choice<WallFriction>("material.wall_friction") == WallFriction::coulomb
+                           ? p.number("material.wall_friction_coefficient")
+                           : -1.0);
   read_numerics(p, bc.rheology->max_viscosity(), s);
   const int wall_layers = static_cast<int>(p.integer("numerics.wall_layers"));
   const int layers = boundary_layers(s, wall_layers);

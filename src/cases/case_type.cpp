@@ -71,6 +71,9 @@ void read_channel(const CaseParams& p, SolverSettings<D>& s) {
   if (!p.given("channel.width")) return;
   s.channel_width = p.number("channel.width");
   s.channel_wall_friction = p.number("channel.wall_friction");
+  if constexpr (D == 3)  // the side walls are the tank's z faces
+    for (const int sign : {+1, -1})
+      s.face_friction[wall_face_index(2, sign)] = s.channel_wall_friction;
 }
 
 template void read_channel(const CaseParams&, SolverSettings<2>&);

@@ -38,9 +38,12 @@ enum class Output { yes, no };
 // keeps only the state: at 1e6 particles the rest would cost 64 bytes a particle.
 enum class Lifetime { state, step };
 
-// The bit of the wall face whose inward normal is sign e_axis, in the wall_faces field.
+// The index of the wall face whose inward normal is sign e_axis, and its bit in wall_faces.
+constexpr int wall_face_index(int axis, int sign) {
+  return 2 * axis + (sign > 0 ? 0 : 1);
+}
 constexpr std::int32_t wall_face(int axis, int sign) {
-  return std::int32_t{1} << (2 * axis + (sign > 0 ? 0 : 1));
+  return std::int32_t{1} << wall_face_index(axis, sign);
 }
 
 template <typename T>

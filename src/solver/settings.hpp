@@ -28,6 +28,13 @@ struct WallMotion {
   double stop = 1e300;               // s
 };
 
+template <std::size_t N>
+constexpr std::array<double, N> filled(double v) {
+  std::array<double, N> a{};
+  a.fill(v);
+  return a;
+}
+
 template <int D>
 struct SolverSettings {
   double spacing = 0.0;                                            // l0, m
@@ -80,9 +87,11 @@ struct SolverSettings {
   double channel_width = 0.0;          // W, m
   double channel_wall_friction = 0.0;  // mu_w of the material on the side walls
 
-  // The tank's walls (group 0, and group 2 without a 3D channel): no slip, or Coulomb friction.
-  WallFriction wall_friction = WallFriction::no_slip;
-  double wall_friction_coefficient = 0.0;  // mu_w (Coulomb)
+  // Coulomb friction mu_w on the lattice's wall faces, indexed as the bits of wall_faces
+  // (wall_face_index: 2a for the face with inward normal +e_a, 2a + 1 for -e_a); negative where
+  // the face holds (no slip). The builder fills it from material.wall_friction, a 3D channel's
+  // side walls and the symmetry planes of a cylinder; a gate always holds.
+  std::array<double, 2 * D> face_friction = filled<2 * D>(-1.0);
   std::vector<WallMotion<D>> wall_motions;
 
   Box<D> domain;  // particles leaving it stop the run

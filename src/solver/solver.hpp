@@ -3,6 +3,7 @@
 // in solver.cpp, the viscous prediction in viscosity.cpp, the pressure Poisson equation in
 // pressure.cpp.
 #pragma once
+#include <algorithm>
 #include <array>
 #include <chrono>
 #include <memory>
@@ -125,30 +126,22 @@ class Solver {
       return is_fluid(kind[j]) || (is_wall(kind[j]) && !surface[j]);
     };
   }
-  // The Coulomb friction coefficient of the wall faces along each axis (wall_faces), negative
-  // where they hold (no slip): the tank's walls under material.wall_friction = "coulomb", and the
-  // side walls (z) of a 3D channel.
-  std::array<double, D> face_friction() const {
-    std::array<double, D> mu;
-    mu.fill(s_.wall_friction == WallFriction::coulomb ? s_.wall_friction_coefficient : -1.0);
-    if (D == 3 && s_.channel_width > 0.0) mu[D - 1] = s_.channel_wall_friction;
-    return mu;
-  }
   // Whether particle j is a wall particle on which the material slips: every face it lies behind
   // slips (a gate holds). A slipping wall carries friction instead of viscous stress
   // (apply_wall_friction), and |gamma| does not mirror it.
   auto slipping_wall() {
-    return [mu = face_friction(), &kind = ps_.kind(), &group = ps_.integer("group"),
+    return [&mu = s_.face_friction, &kind = ps_.kind(), &group = ps_.integer("group"),
             &faces = ps_.integer("wall_faces")](std::size_t j) {
       if (is_fluid(kind[j]) || group[j] == gate_walls || faces[j] == 0) return false;
-      for (int a = 0; a < D; ++a)
-        if ((faces[j] & (wall_face(a, +1) | wall_face(a, -1))) && mu[a] < 0.0) return false;
+      for (std::size_t f = 0; f < mu.size(); ++f)
+        if ((faces[j] >> f & 1) && mu[f] < 0.0) return false;
       return true;
     };
   }
-  // Whether any wall slips (face_friction).
+  // Whether any wall face slips (SolverSettings::face_friction).
   bool walls_slip() const {
-    return s_.wall_friction == WallFriction::coulomb || (D == 3 && s_.channel_width > 0.0);
+    return std::any_of(s_.face_friction.begin(), s_.face_friction.end(),
+                       [](double mu) { return mu >= 0.0; });
   }
   // Runs one phase of the step and adds its wall time to stats_.phase_seconds.
   template <typename F>

@@ -89,7 +89,7 @@ void Solver<D>::apply_wall_friction(const Neighborhood<D>& nb) {
   const auto& u = ps_.velocity();
   const auto& p_plus = ps_.scalar("p_plus");
   const auto& faces = ps_.integer("wall_faces");
-  const auto friction = face_friction();
+  const auto& friction = s_.face_friction;
   const auto slips = slipping_wall();
   const double share = 2.0 * D /
                        (k_laplacian_.lambda * k_laplacian_.n0 *
@@ -100,24 +100,26 @@ void Solver<D>::apply_wall_friction(const Neighborhood<D>& nb) {
     wall_stress[i] = 0.0;
     if (!is_fluid(kind[i])) return;
     // Per wall (by the axis of its normal): sum_j mu_w w r, the normal's sign, the distance to
-    // its nearest layer.
-    std::array<double, D> sum_mu_wr{}, nearest{}, sign{};
+    // its nearest layer, its mu_w.
+    std::array<double, D> sum_mu_wr{}, nearest{}, sign{}, mu_w{};
     nearest.fill(k_laplacian_.re);
     double sum_w = 0.0;
     Vec<D> u_wall = Vec<D>::zero();
-    nb.for_each(i, k_laplacian_.re, slips,
-                [&](std::size_t j, const Vec<D>& rij, double r2, double w) {
-                  for (std::size_t a = 0; a < D; ++a) {  // the faces the wall particle is behind
-                    const int axis = static_cast<int>(a);
-                    const bool lower = faces[j] & wall_face(axis, +1);
-                    if (!lower && !(faces[j] & wall_face(axis, -1))) continue;
-                    sum_mu_wr[a] += friction[a] * w * std::sqrt(r2);
-                    sign[a] = lower ? 1.0 : -1.0;
-                    nearest[a] = std::min(nearest[a], std::abs(rij[a]));
-                  }
-                  sum_w += w;
-                  u_wall += w * u[j];
-                });
+    nb.for_each(
+        i, k_laplacian_.re, slips, [&](std::size_t j, const Vec<D>& rij, double r2, double w) {
+          for (std::size_t a = 0; a < D; ++a) {  // the faces the wall particle is behind
+            const int axis = static_cast<int>(a);
+            const bool lower = faces[j] & wall_face(axis, +1);
+            if (!lower && !(faces[j] & wall_face(axis, -1))) continue;
+            const auto face = static_cast<std::size_t>(wall_face_index(axis, lower ? 1 : -1));
+            mu_w[a] = friction[face];
+            sum_mu_wr[a] += mu_w[a] * w * std::sqrt(r2);
+            sign[a] = lower ? 1.0 : -1.0;
+            nearest[a] = std::min(nearest[a], std::abs(rij[a]));
+          }
+          sum_w += w;
+          u_wall += w * u[j];
+        });
     if (sum_w == 0.0) return;
     u_wall = (1.0 / sum_w) * u_wall;
     Vec<D> relative = u_star_[i] - u_wall;
@@ -132,7 +134,7 @@ void Solver<D>::apply_wall_friction(const Neighborhood<D>& nb) {
       const double impulse = impulse_per_pressure * p_wall * sum_mu_wr[a];  // m/s
       const double kept = speed > impulse ? 1.0 - impulse / speed : 0.0;
       // The stress the wall exerts here: mu_w p_w while sliding, less where it holds.
-      if (impulse > 0.0) wall_stress[i] += std::min(speed / impulse, 1.0) * friction[a] * p_wall;
+      if (impulse > 0.0) wall_stress[i] += std::min(speed / impulse, 1.0) * mu_w[a] * p_wall;
       slip = kept * slip;
       slip[a] = relative[a];
       relative = slip;
