@@ -18,4 +18,8 @@ for f in runs/tutorial_a5/summary.json runs/tutorial_a5/frames.pvd runs/tutorial
   [ -s "$f" ] || { echo "tutorial: $f is missing" >&2; exit 1; }
 done
 ls runs/tutorial_a5/pictures/speed_*.png >/dev/null
+for d in tutorial_channel3d tutorial_cylinder; do
+  [ -s "runs/$d/summary.json" ] || { echo "tutorial: runs/$d/summary.json is missing" >&2; exit 1; }
+  ls "runs/$d"/pictures/height_top_*.png >/dev/null
+done
 echo "tutorial: ${#commands[@]} commands ran as written" >&2

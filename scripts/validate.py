@@ -290,6 +290,25 @@ for a, case, sets in ((1.25, "channel3d_a1.25", ()),
     rows.append((f"3D channel a = {a}: runout / 2D side-wall model", s3["runout"] / s2["runout"], 1.0, "10%",
                  abs(s3["runout"] / s2["runout"] - 1) <= 0.10))
 
+# The axisymmetric collapse (docs/method.md, Validation cases) against Lube et al. (2004): the runout
+# within 25% and the exponent over a = 2..5 in [0.35, 0.65] (issue #24). The cases are coarse
+# already; --quick runs a = 2 only.
+def lube_axisymmetric(a):
+    return 1.24 * a if a < 1.7 else 1.6 * math.sqrt(a)
+
+
+cylinder = {}
+for a in (0.5, 2.0, 5.0):
+    if QUICK and a != 2.0:
+        continue
+    s, _ = run(f"cylinder_a{a:g}.toml", f"cylinder_a{a:g}", coarsen=False)
+    cylinder[a] = s["runout"]
+    rows.append((f"cylinder: runout (R_inf - R0)/R0, a = {a}", s["runout"], lube_axisymmetric(a), "25%",
+                 abs(s["runout"] / lube_axisymmetric(a) - 1) <= 0.25))
+if 5.0 in cylinder:
+    exponent = math.log(cylinder[5.0] / cylinder[2.0]) / math.log(2.5)
+    rows.append(("cylinder: runout exponent over a = 2..5", exponent, 0.5, "0.35-0.65", 0.35 <= exponent <= 0.65))
+
 print(f"\ngranmps validation{' (quick: twice the spacing of the shipped cases)' if QUICK else ''}, runs in {OUT}")
 print(f"{'quantity':62s} {'granmps':>10s} {'reference':>10s} {'tolerance':>16s}  ok")
 for q, sim, ref, tol, ok in rows:

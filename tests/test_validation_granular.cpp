@@ -395,6 +395,26 @@ TEST(GranularValidation, PlugBetweenSideWallsSlidesAtTheirFrictionAcceleration) 
   }
 }
 
+// The axisymmetric collapse (docs/method.md, Validation cases): cases/cylinder_a2.toml at 5
+// particles across R0, run as the quarter between two free-slip symmetry planes and as the full
+// circle. The planes stand for the symmetry, so the two must spread alike: the runout (R_inf -
+// R0)/R0 within 3% (the bar of issue #24), measured 2.708 and 2.676 (1.2%) with one thread.
+TEST(GranularValidation, CylinderQuarterSpreadsAsTheFullCircle) {
+  const auto runout = [&](bool quarter) {
+    const CaseParams p = parse_case((kSourceDir / "cases" / "cylinder_a2.toml").string(),
+                                    {"numerics.spacing=1e-2", "output.interval=0.6",
+                                     fmt::format("column.quarter={}", quarter ? "true" : "false")});
+    const RunOutput r = run_and_load(p, fmt::format("cylinder_{}", quarter), 1);
+    EXPECT_EQ(r.summary.at("status"), "completed") << r.failure;
+    EXPECT_EQ(r.summary.at("escaped_particles").get<double>(), 0.0);
+    return r.summary.at("runout").get<double>();
+  };
+  const double quarter = runout(true), full = runout(false);
+  std::printf("  cylinder a = 2, 5 across R0: runout quarter %.3f, full circle %.3f (%.2f%%)\n",
+              quarter, full, 100.0 * (quarter / full - 1.0));
+  EXPECT_NEAR(quarter / full, 1.0, 0.03);
+}
+
 // tau_xy on the mirrored sections x = +-0.5, 1, 2 L0 of a symmetric collapse (a = 2, CI
 // resolution). Issue #3: antisymmetric about the axis (mean |tau(x) + tau(-x)| below 10% of the
 // mean |tau|) and small on the axis compared with the flanks.

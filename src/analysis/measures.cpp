@@ -5,6 +5,9 @@
 #include <algorithm>
 #include <cmath>
 #include <iterator>
+#include <limits>
+#include <numbers>
+#include <stdexcept>
 #include <vector>
 
 namespace granmps {
@@ -34,11 +37,11 @@ SurfaceProfile mean_profile(const SurfaceProfile* first, const SurfaceProfile* l
   return mean;
 }
 
-}  // namespace
-
-template <int D>
-SurfaceProfile surface_profile(const ParticleSet<D>& ps, double x_lo, double x_hi, double l0,
-                               double z_lo, double z_hi) {
+// The surface h along a coordinate, from x_lo to x_hi: along(i) gives particle i's coordinate,
+// or NaN where it does not count (surface_profile's strips, a cylinder's sectors).
+template <int D, typename Along>
+SurfaceProfile profile_along(const ParticleSet<D>& ps, double x_lo, double x_hi, double l0,
+                             const Along& along) {
   SurfaceProfile s;
   s.x_lo = x_lo;
   s.width = l0;
@@ -52,15 +55,13 @@ SurfaceProfile surface_profile(const ParticleSet<D>& ps, double x_lo, double x_h
   // The bin of each material particle inside [x_lo, x_hi), or bins (none).
   const auto bin_of = [&](std::size_t i) {
     if (!is_fluid(kind[i])) return bins;
-    if constexpr (D == 3)
-      if (x[i][2] < z_lo || x[i][2] >= z_hi) return bins;
-    const double b = std::floor((x[i][0] - x_lo) / l0);
-    return b < 0.0 ? bins : std::min(bins - 1, static_cast<std::size_t>(b));
+    const double b = std::floor((along(i) - x_lo) / l0);  // NaN: not counted
+    return !(b >= 0.0) ? bins : std::min(bins - 1, static_cast<std::size_t>(b));
   };
   for (std::size_t i = 0; i < n; ++i)
     if (const std::size_t b = bin_of(i); b < bins) {
       ++s.count[b];
-      s.reach[b] = std::max(s.reach[b], x[i][0] + 0.5 * l0);
+      s.reach[b] = std::max(s.reach[b], along(i) + 0.5 * l0);
     }
   // The heights sorted by bin (a counting sort), then within each bin.
   std::vector<std::size_t> start(bins + 1, 0);
@@ -94,6 +95,19 @@ SurfaceProfile surface_profile(const ParticleSet<D>& ps, double x_lo, double x_h
     if (below != first) s.top[b] = *(below - 1) + 0.5 * l0;
   }
   return s;
+}
+
+}  // namespace
+
+template <int D>
+SurfaceProfile surface_profile(const ParticleSet<D>& ps, double x_lo, double x_hi, double l0,
+                               double z_lo, double z_hi) {
+  const auto& x = ps.position();
+  return profile_along(ps, x_lo, x_hi, l0, [&](std::size_t i) {
+    if constexpr (D == 3)
+      if (x[i][2] < z_lo || x[i][2] >= z_hi) return std::numeric_limits<double>::quiet_NaN();
+    return x[i][0];
+  });
 }
 
 double front_position(const SurfaceProfile& s, double h_f, double* tip) {
@@ -152,10 +166,18 @@ FlowMeasures measure_flow(const ParticleSet<D>& ps, const CaseInfo& info, double
       mine.ke2 += s2;
       mine.max_speed = std::max(mine.max_speed, std::sqrt(s2));
       const double xi = x[i][0] - x_ref;
-      const double from_axis = info.symmetric ? std::abs(xi) : xi;
-      if (from_axis >= 0.0 && from_axis < 2.0 * l0) {
+      double from_axis = info.symmetric ? std::abs(xi) : xi;
+      // A cylinder's axis: within twice the radii, so that the quarter's corner holds a few
+      // columns of particles rather than one.
+      double reach = l0;
+      if constexpr (D == 3)
+        if (info.cylinder) {
+          from_axis = std::hypot(x[i][0] - info.axis_x, x[i][2] - info.axis_z);
+          reach = 2.0 * l0;
+        }
+      if (from_axis >= 0.0 && from_axis < 2.0 * reach) {
         mine.band_y.push_back(x[i][1]);
-        if (from_axis < l0) mine.column_y.push_back(x[i][1]);
+        if (from_axis < reach) mine.column_y.push_back(x[i][1]);
       }
     }
   }
@@ -180,7 +202,19 @@ FlowMeasures measure_flow(const ParticleSet<D>& ps, const CaseInfo& info, double
   m.height = 0.0;
   for (const double y : column_y)
     if (y <= standing) m.height = std::max(m.height, y + 0.5 * l0);
-  if (D == 3 && info.width > 0.0) {
+  if (info.cylinder) {
+    const RadialSurfaces r = radial_surfaces(ps, info);
+    double tip = 0.0, sum = 0.0, sum2 = 0.0;
+    for (const SurfaceProfile& sector : r.sectors) {
+      const double f = front_position(sector, info.front_thickness, &tip);
+      sum += f;
+      sum2 += f * f;
+      m.tip = std::max(m.tip, tip);
+    }
+    const auto k = static_cast<double>(r.sectors.size());
+    m.front = sum / k;
+    m.front_spread = std::sqrt(std::max(sum2 / k - m.front * m.front, 0.0));
+  } else if (D == 3 && info.width > 0.0) {
     const WidthSurfaces w = width_surfaces(ps, info, x_ref);
     double tip = 0.0;
     m.front = front_position(w.mean, info.front_thickness, &m.tip);
@@ -216,6 +250,39 @@ WidthSurfaces width_surfaces(const ParticleSet<D>& ps, const CaseInfo& info, dou
           mean_profile(walls, walls + (n > 1 ? 2 : 1))};
 }
 
+template <int D>
+RadialSurfaces radial_surfaces(const ParticleSet<D>& ps, const CaseInfo& info) {
+  RadialSurfaces r;
+  if constexpr (D == 3) {
+    const auto& x = ps.position();
+    // Sectors at least two spacings wide at r = R0, 2 to 16 over a quarter; each profile from
+    // r = R0/2 out, where a sector is at least a spacing wide, so that the empty bins of a sector
+    // narrower than a spacing near the axis do not cut its front off.
+    const double l0 = info.spacing, R0 = info.L0;
+    const int per_quarter =
+        std::clamp(static_cast<int>(0.5 * std::numbers::pi * R0 / (2.0 * l0)), 2, 16);
+    const int n = info.quarter ? per_quarter : 4 * per_quarter;
+    const double span = (info.quarter ? 0.5 : 2.0) * std::numbers::pi / n;  // rad a sector
+    const double r_max = std::max(info.domain_x_hi - info.axis_x, info.axis_x - info.domain_x_lo);
+    for (int k = 0; k < n; ++k)
+      r.sectors.push_back(profile_along(ps, 0.5 * R0, r_max, l0, [&](std::size_t i) {
+        const double dx = x[i][0] - info.axis_x, dz = x[i][2] - info.axis_z;
+        double angle = std::atan2(dz, dx);
+        if (angle < 0.0) angle += 2.0 * std::numbers::pi;
+        // a quarter's particles pushed a little past its planes count in its first or last
+        if (info.quarter && angle > std::numbers::pi) angle = 0.0;
+        const int sector = std::min(n - 1, static_cast<int>(angle / span));
+        return sector == k ? std::hypot(dx, dz) : std::numeric_limits<double>::quiet_NaN();
+      }));
+    r.mean = mean_profile(r.sectors.data(), r.sectors.data() + n);
+  } else {
+    throw std::logic_error("a cylinder is 3D");
+  }
+  return r;
+}
+
+template RadialSurfaces radial_surfaces(const ParticleSet<2>&, const CaseInfo&);
+template RadialSurfaces radial_surfaces(const ParticleSet<3>&, const CaseInfo&);
 template WidthSurfaces width_surfaces(const ParticleSet<2>&, const CaseInfo&, double);
 template WidthSurfaces width_surfaces(const ParticleSet<3>&, const CaseInfo&, double);
 template FlowMeasures measure_flow(const ParticleSet<2>&, const CaseInfo&, double);

@@ -37,6 +37,17 @@ struct WidthSurfaces {
 template <int D>
 WidthSurfaces width_surfaces(const ParticleSet<D>& particles, const CaseInfo& info, double x_lo);
 
+// A cylinder's collapse (info.cylinder): the surface h(r) in bins one spacing wide from r = R0/2,
+// in each of the azimuthal sectors (at least two spacings wide at R0: 2 to 16 over a quarter,
+// four times as many over the full circle), and their mean.
+struct RadialSurfaces {
+  std::vector<SurfaceProfile> sectors;
+  SurfaceProfile mean;
+};
+
+template <int D>
+RadialSurfaces radial_surfaces(const ParticleSet<D>& particles, const CaseInfo& info);
+
 // In 3D the front and the height are those of the strips' mean surface (WidthSurfaces), and the
 // same figures are given at mid-width and beside the side walls.
 struct FlowMeasures {
@@ -45,8 +56,11 @@ struct FlowMeasures {
   double height = 0.0;  // m: height at the back wall, or on the axis (no droplets)
   double front_mid = 0.0, front_wall = 0.0;    // m, 3D: at mid-width and beside the side walls
   double height_mid = 0.0, height_wall = 0.0;  // m, 3D: the same for the height
-  double kinetic_energy = 0.0;                 // J (per metre of depth in 2D)
-  double max_speed = 0.0;                      // m/s
+  // m, a cylinder: the standard deviation over the sectors of their fronts, whose mean is front;
+  // height is then on the axis
+  double front_spread = 0.0;
+  double kinetic_energy = 0.0;  // J (per metre of depth in 2D)
+  double max_speed = 0.0;       // m/s
 };
 
 // The front and the tip on the bins reached from the column (the axis of a symmetric collapse,

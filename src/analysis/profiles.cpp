@@ -74,9 +74,9 @@ void write_profiles(const ParticleSet<D>& ps, const CaseInfo& info, double time,
   const double l0 = info.spacing, W = info.width;
   // 3D: the profiles at mid-width (within a spacing of it), and the sections beside the side
   // walls (the particles within a spacing of either) with their shear stress.
-  const auto mid_width = [&](const Vec<D>& x) {
+  const auto mid_width = [&](const Vec<D>& x) {  // a cylinder's: through its axis
     if constexpr (D == 3)
-      if (W > 0.0) return std::abs(x[2] - 0.5 * W) < l0;
+      if (W > 0.0) return std::abs(x[2] - (info.cylinder ? info.axis_z : 0.5 * W)) < l0;
     return true;
   };
   const auto beside_walls = [&](const Vec<D>& x) {
@@ -87,7 +87,7 @@ void write_profiles(const ParticleSet<D>& ps, const CaseInfo& info, double time,
     const double at = xs / info.L0;
     write_bins(bin_along(ps, 0, xs, 1, l0, mid_width),
                dir / fmt::format("section_x{:.3g}_t{:.3g}.csv", at, t_star), "y", l0, info.L0);
-    if (D == 3 && W > 0.0)
+    if (D == 3 && W > 0.0 && !info.cylinder)
       write_bins(bin_along(ps, 0, xs, 1, l0, beside_walls),
                  dir / fmt::format("wall_section_x{:.3g}_t{:.3g}.csv", at, t_star), "y", l0,
                  info.L0, ps.has("wall_shear_stress"));
@@ -101,6 +101,13 @@ void write_profiles(const ParticleSet<D>& ps, const CaseInfo& info, double time,
 template <int D>
 void write_surface(const ParticleSet<D>& ps, const CaseInfo& info, double,
                    const std::filesystem::path& file) {
+  if (info.cylinder) {  // h(r): the mean over the azimuthal sectors
+    const RadialSurfaces r = radial_surfaces(ps, info);
+    CsvWriter csv(file, {"r_m", "h_m"});
+    for (std::size_t b = 0; b < r.mean.top.size(); ++b)
+      if (r.mean.top[b] > 0.0) csv.row({r.mean.centre(b), r.mean.top[b]});
+    return;
+  }
   if (D == 3 && info.width > 0.0) {  // the mean across the width, at mid-width, at the walls
     const WidthSurfaces w = width_surfaces(ps, info, info.domain_x_lo);
     CsvWriter csv(file, {"x_m", "h_m", "h_mid_m", "h_wall_m"});

@@ -41,6 +41,10 @@ struct CaseInfo {
   double incline_depth = 0.0;                   // m
   double domain_x_lo = 0.0, domain_x_hi = 0.0;  // inner tank extent along x, m
   double width = 0.0;  // inner tank extent along z (3D: between the side walls), m; 0 in 2D
+  // A cylinder (column.shape = "cylinder", 3D): its axis at (axis_x, axis_z), m, and whether the
+  // domain is the quarter x, z >= axis between two symmetry planes. L0 is its radius R0.
+  bool cylinder = false, quarter = false;
+  double axis_x = 0.0, axis_z = 0.0;
 };
 
 template <int D>

@@ -14,6 +14,7 @@ namespace {
 
 enum class Gate { remove, lift };
 enum class InitialState { hydrostatic, settled };
+enum class Shape { box, cylinder };
 
 // L0 and H0 from the two of a, L0 and H0 that the case gives; L0 spans whole lattice columns.
 void column_size(const CaseParams& p, double l0, CaseInfo& info) {
@@ -39,12 +40,67 @@ void column_analysis(const CaseParams& p, CaseInfo& info) {
   for (double tp : p.numbers("column.profile_times")) info.profile_times.push_back(tp * t_ref);
 }
 
+// A cylinder of radius R0 = L0 and height H0 on the floor (docs/method.md, Validation cases): the
+// quarter x, z >= 0 between two free-slip symmetry planes (the tank's x = 0 and z = 0 walls), or
+// the full circle on the axis of a square tank; released at t = 0 (no gate).
+template <int D>
+CaseExtent build_cylinder(CaseBuild<D>& c) {
+  const CaseParams& p = c.p;
+  CaseInfo& info = c.info;
+  const double l0 = c.l0, R0 = info.L0, H0 = info.H0, a = info.aspect_ratio;
+  if constexpr (D == 2) {
+    p.fail("column.shape", "a cylinder is 3D: set case.dimension = 3");
+  } else {
+    if (p.choice<Gate>("column.gate") != Gate::remove)
+      p.fail("column.gate", "a cylinder is released without a gate (remove)");
+    if (p.choice<InitialState>("column.initial") != InitialState::hydrostatic)
+      p.fail("column.initial", "a cylinder starts hydrostatic");
+    if (p.given("tank.width"))
+      p.fail("tank.width", "a cylinder's tank is square: give tank.length only");
+    info.cylinder = true;
+    info.quarter = p.boolean("column.quarter");
+    // The radius reached, from Lube et al. (2004), with half as much again and two spacings.
+    const double reach = R0 * (1.0 + 1.5 * std::max(1.24 * a, 1.6 * std::sqrt(a))) + 2.0 * l0;
+    const double half =
+        p.given("tank.length") ? p.number("tank.length") : std::ceil(reach / l0) * l0;
+    const int n_half = whole_spacings(p, "tank.length", half, l0);
+    if (n_half * l0 < R0 + 2.0 * l0)
+      p.fail("tank.length", fmt::format("the cylinder (radius {} m) does not fit in the tank", R0));
+    CaseExtent e;
+    const int n = info.quarter ? n_half : 2 * n_half;
+    e.nz = n;
+    e.x_lo = info.quarter ? 0.0 : -n_half * l0;
+    e.x_hi = e.x_lo + n * l0;
+    info.axis_x = 0.0;
+    info.axis_z = info.quarter ? 0.0 : n_half * l0;
+    Vec<D> lo = Vec<D>::zero(), hi = Vec<D>::zero();
+    lo[0] = info.quarter ? 0.0 : -R0;
+    hi[0] = R0;
+    hi[1] = H0;
+    lo[2] = info.quarter ? 0.0 : info.axis_z - R0;
+    hi[2] = info.axis_z + R0;
+    add_fluid_block<D>(c.particles, lo, hi, e.x_lo, l0, c.rho_g, [&](const Vec<D>& x) {
+      return std::hypot(x[0] - info.axis_x, x[2] - info.axis_z) <= R0;
+    });
+    e.top = H0;
+    const double height = p.given("tank.height") ? p.number("tank.height") : 1.2 * H0;
+    add_tank_walls(c.particles, e.x_lo, n, cells(height, l0), e.nz, true, true, c.layers,
+                   c.wall_layers, l0);
+    if (info.quarter)  // the planes x = 0 and z = 0 are the symmetry's: free slip
+      for (const int axis : {0, 2}) c.settings.face_friction[wall_face_index(axis, +1)] = 0.0;
+    column_analysis(p, info);
+    read_front_thickness(p, "column", info);
+    return e;
+  }
+}
+
 template <int D>
 CaseExtent build_column(CaseBuild<D>& c) {
   const CaseParams& p = c.p;
   CaseInfo& info = c.info;
   const double l0 = c.l0;
   column_size(p, l0, info);
+  if (p.choice<Shape>("column.shape") == Shape::cylinder) return build_cylinder(c);
   const double L0 = info.L0, H0 = info.H0;
   info.symmetric = p.boolean("column.symmetric");
   info.settle = p.choice<InitialState>("column.initial") == InitialState::settled;
@@ -114,6 +170,13 @@ const CaseType& column_case() {
            positive_key("column.height", "m", std::nullopt, "H0: initial height", "a L0"),
            flag_key("column.symmetric", false,
                     "release both ways from a column of half-width L0 centred on x = 0"),
+           choice_key<Shape>("column.shape", "box",
+                             {{"box", Shape::box}, {"cylinder", Shape::cylinder}},
+                             "box: L0 x H0 (x W in 3D); cylinder (3D): radius R0 = length, "
+                             "height H0, spreading in every direction"),
+           flag_key("column.quarter", true,
+                    "a cylinder: the quarter x, z >= 0 between two free-slip symmetry planes; "
+                    "false: the full circle"),
            choice_key<Gate>("column.gate", "remove",
                             {{"remove", Gate::remove}, {"lift", Gate::lift}},
                             "gate removed at t = 0, or a wall lifted at gate_speed"),

@@ -90,7 +90,7 @@ void add_gate(ParticleSet<D>& ps, double x_face, int direction, int ny, int nz, 
 
 template <int D>
 int add_fluid_block(ParticleSet<D>& ps, const Vec<D>& lo, const Vec<D>& hi, double x_origin,
-                    double l0, double rho_g) {
+                    double l0, double rho_g, const std::function<bool(const Vec<D>&)>& inside) {
   // Sites are at x_origin + (i + 0.5) l0 along x and (j + 0.5) l0 along y and z.
   const auto first = [&](double a, double origin) {
     return std::ceil((a - origin) / l0 - 0.5 - 1e-9);
@@ -115,6 +115,7 @@ int add_fluid_block(ParticleSet<D>& ps, const Vec<D>& lo, const Vec<D>& hi, doub
         x[0] = x_origin + (i + 0.5) * l0;
         x[1] = (j + 0.5) * l0;
         if constexpr (D == 3) x[2] = (k + 0.5) * l0;
+        if (inside && !inside(x)) continue;
         const std::size_t id = ps.add(x, Kind::fluid);
         ps.pressure()[id] = rho_g * std::max(0.0, hi[1] - x[1]);
         ++count;
@@ -126,7 +127,9 @@ template void add_tank_walls(ParticleSet<2>&, double, int, int, int, bool, bool,
 template void add_tank_walls(ParticleSet<3>&, double, int, int, int, bool, bool, int, int, double);
 template void add_gate(ParticleSet<2>&, double, int, int, int, int, int, double);
 template void add_gate(ParticleSet<3>&, double, int, int, int, int, int, double);
-template int add_fluid_block(ParticleSet<2>&, const Vec<2>&, const Vec<2>&, double, double, double);
-template int add_fluid_block(ParticleSet<3>&, const Vec<3>&, const Vec<3>&, double, double, double);
+template int add_fluid_block(ParticleSet<2>&, const Vec<2>&, const Vec<2>&, double, double, double,
+                             const std::function<bool(const Vec<2>&)>&);
+template int add_fluid_block(ParticleSet<3>&, const Vec<3>&, const Vec<3>&, double, double, double,
+                             const std::function<bool(const Vec<3>&)>&);
 
 }  // namespace granmps

@@ -3,6 +3,7 @@
 // machine's memory holds.
 #pragma once
 #include <cstddef>
+#include <functional>
 #include <string>
 
 #include "config/case_params.hpp"
@@ -50,10 +51,12 @@ template <int D>
 void add_gate(ParticleSet<D>& ps, double x_face, int direction, int ny, int nz, int layers,
               int wall_layers, double l0);
 
-// Fluid on the lattice sites whose centres lie in the box [lo, hi], with hydrostatic pressure
-// rho |g| (top - y) below the block's top; returns how many.
+// Fluid on the lattice sites whose centres lie in the box [lo, hi] (and inside(x), where
+// given: a cylinder), with hydrostatic pressure rho |g| (top - y) below the block's top; returns
+// how many.
 template <int D>
 int add_fluid_block(ParticleSet<D>& ps, const Vec<D>& lo, const Vec<D>& hi, double x_origin,
-                    double l0, double rho_g);
+                    double l0, double rho_g,
+                    const std::function<bool(const Vec<D>&)>& inside = nullptr);
 
 }  // namespace granmps

@@ -81,8 +81,8 @@ std::string join_lines(const std::vector<std::string>& v) {
 }
 
 // The time series' columns; a 3D run adds the front and the height at mid-width and beside the
-// side walls (FlowMeasures).
-std::vector<std::string> series_columns(bool across_width) {
+// side walls, a cylinder the spread of its front over the azimuth (FlowMeasures).
+std::vector<std::string> series_columns(bool across_width, bool cylinder) {
   std::vector<std::string> columns = {"t_s",           "t_star",
                                       "dt_s",          "ppe_iterations",
                                       "ppe_residual",  "viscosity_iterations",
@@ -92,6 +92,7 @@ std::vector<std::string> series_columns(bool across_width) {
   if (across_width)
     for (const char* c : {"front_mid_m", "front_wall_m", "height_mid_m", "height_wall_m"})
       columns.emplace_back(c);
+  if (cylinder) columns.emplace_back("front_spread_m");
   return columns;
 }
 
@@ -216,14 +217,15 @@ class CaseRun {
       pvd_.restore(resume->real_block("run/pvd_times"), split_lines(resume->text("run/pvd_files")));
     if (column()) fs::create_directories(dir_ / "surface");
     if (resume)
-      series_.emplace(CsvWriter::resume(dir_ / "timeseries.csv", series_columns(across_width()),
+      series_.emplace(CsvWriter::resume(dir_ / "timeseries.csv",
+                                        series_columns(across_width(), info_.cylinder),
                                         static_cast<std::size_t>(st_.series_rows)));
     else
-      series_.emplace(dir_ / "timeseries.csv", series_columns(across_width()));
+      series_.emplace(dir_ / "timeseries.csv", series_columns(across_width(), info_.cylinder));
   }
 
   bool column() const { return info_.type == "column"; }
-  bool across_width() const { return D == 3 && info_.width > 0.0; }
+  bool across_width() const { return D == 3 && info_.width > 0.0 && !info_.cylinder; }
   bool front_below_spacing() const {
     return info_.front_thickness > 0.0 && info_.front_thickness < info_.spacing;
   }
@@ -342,6 +344,7 @@ class CaseRun {
                                fm_.height,     double(s.surface_particles)};
     if (across_width())
       row.insert(row.end(), {fm_.front_mid, fm_.front_wall, fm_.height_mid, fm_.height_wall});
+    if (info_.cylinder) row.push_back(fm_.front_spread);
     series_->row(row);
     ++st_.series_rows;
   }
@@ -390,9 +393,11 @@ class CaseRun {
                               st_.steps, solver_.time(), wall, (dir_ / "summary.json").string()));
     if (column())
       progress_.say(fmt::format(
-          "runout (x_f - L0)/L0 = {:.3f} (x_f where the surface is {:.4g} m high), tip {:.3f}; "
-          "H_inf/L0 = {:.3f}; stop at t/sqrt(H0/g) = {}",
-          j["runout"].get<double>(), info_.front_thickness, j["tip_runout"].get<double>(),
+          "runout {} = {:.3f} ({} where the surface is {:.4g} m high), tip {:.3f}; "
+          "H_inf/{} = {:.3f}; stop at t/sqrt(H0/g) = {}",
+          info_.cylinder ? "(R_inf - R0)/R0" : "(x_f - L0)/L0", j["runout"].get<double>(),
+          info_.cylinder ? "R_inf, the mean over the azimuth," : "x_f", info_.front_thickness,
+          j["tip_runout"].get<double>(), info_.cylinder ? "R0" : "L0",
           j["final_height_over_L0"].get<double>(),
           j["stop_time_star"].is_null()
               ? std::string("- (still moving)")
@@ -459,6 +464,16 @@ class CaseRun {
       j["front_interpolated_below_spacing"] = front_below_spacing();
     }
     j["height_m"] = fm_.height;
+    if (info_.cylinder) {
+      j["shape"] = "cylinder";
+      j["quarter"] = info_.quarter;
+      j["R0_m"] = info_.L0;
+      j["front_spread_m"] = fm_.front_spread;
+      j["cylinder_definition"] =
+          "front_m: the front radius from the axis, the mean over the azimuthal sectors of "
+          "their fronts (front_spread_m: their standard deviation); runout = (R_inf - R0)/R0; "
+          "height_m on the axis (docs/method.md, Quantities)";
+    }
     if (across_width()) {
       j["width_m"] = info_.width;
       j["front_mid_m"] = fm_.front_mid;
