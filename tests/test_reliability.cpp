@@ -187,7 +187,8 @@ nlohmann::json physics_of(const fs::path& summary) {
   nlohmann::json j = nlohmann::json::parse(slurp(summary));
   for (const char* k :
        {"wall_seconds", "startup_seconds", "final_checkpoint_seconds", "loop_wall_seconds",
-        "particle_steps_per_second", "wall_seconds_per_simulated_second", "phase_wall_seconds"})
+        "particle_steps_per_second", "material_particle_steps_per_second",
+        "wall_seconds_per_simulated_second", "phase_wall_seconds"})
     j.erase(k);
   return j;
 }

@@ -79,10 +79,11 @@ nlohmann::json record_of(const BenchRun& b, const ChildRuns& runs) {
   r["case"] = b.label;
   r["case_file"] = b.case_file.string();
   r["solver"] = b.solver;
-  for (const char* k : {"particles", "fluid_particles", "threads", "steps", "simulated_seconds",
-                        "wall_seconds", "startup_seconds", "loop_wall_seconds",
-                        "particle_steps_per_second", "wall_seconds_per_simulated_second",
-                        "ppe_iterations_per_step", "viscosity_iterations_per_step"})
+  for (const char* k :
+       {"particles", "fluid_particles", "threads", "steps", "simulated_seconds", "wall_seconds",
+        "startup_seconds", "loop_wall_seconds", "particle_steps_per_second",
+        "material_particle_steps_per_second", "wall_seconds_per_simulated_second",
+        "ppe_iterations_per_step", "viscosity_iterations_per_step"})
     r[k] = s[k];
   const double loop = s["loop_wall_seconds"].get<double>();
   const double best = *std::min_element(loops.begin(), loops.end());
@@ -101,6 +102,7 @@ nlohmann::json record_of(const BenchRun& b, const ChildRuns& runs) {
   for (const auto& run : runs) memory = std::max(memory, run.second);
   r["peak_memory_bytes"] = memory;
   r["peak_memory_bytes_per_particle"] = memory / s["particles"].get<double>();
+  r["peak_memory_bytes_per_material_particle"] = memory / s["fluid_particles"].get<double>();
   return r;
 }
 
@@ -130,10 +132,11 @@ void print_row(const nlohmann::json& r) {
   const auto& sh = r["phase_share_of_wall"];
   const auto pct = [&](const char* k) { return 100.0 * sh.value(k, 0.0); };
   fmt::print(
-      "{:<22} {:>8} {:>9} {:>3} {:>6} {:>9.3g} {:>9.3g} {:>9.3g} {:>7.1f} {:>6.1f} {:>7.3g} "
-      "{:>6.0f}  {:>4.0f} {:>4.0f} {:>4.0f} {:>4.0f} {:>4.0f} {:>4.0f} {:>4.0f}\n",
+      "{:<22} {:>8} {:>9} {:>3} {:>6} {:>9.3g} {:>9.3g} {:>9.3g} {:>9.3g} {:>7.1f} {:>6.1f} "
+      "{:>7.3g} {:>6.0f}  {:>4.0f} {:>4.0f} {:>4.0f} {:>4.0f} {:>4.0f} {:>4.0f} {:>4.0f}\n",
       r["case"].get<std::string>(), r["solver"].get<std::string>(), r["particles"].get<long>(),
       r["threads"].get<int>(), r["steps"].get<double>(),
+      r["material_particle_steps_per_second"].get<double>(),
       r["particle_steps_per_second"].get<double>(),
       r["particle_steps_per_second_best"].get<double>(),
       r["wall_seconds_per_simulated_second"].get<double>(),
@@ -317,16 +320,19 @@ void derive_solver_figures(const SolverVariant& v, const nlohmann::json& records
 
 void print_header() {
   fmt::print(
-      "{:<22} {:>8} {:>9} {:>3} {:>6} {:>9} {:>9} {:>9} {:>7} {:>6} {:>7} {:>6}  {:>4} {:>4} "
-      "{:>4} {:>4} {:>4} {:>4} {:>4}\n",
-      "case", "solver", "particles", "thr", "steps", "p-steps/s", "best", "wall/sim", "PPE it",
-      "visc it", "wall s", "B/part", "nb%", "rh%", "vis%", "asm%", "ppe%", "cor%", "out%");
+      "{:<22} {:>8} {:>9} {:>3} {:>6} {:>9} {:>9} {:>9} {:>9} {:>7} {:>6} {:>7} {:>6}  {:>4} "
+      "{:>4} {:>4} {:>4} {:>4} {:>4} {:>4}\n",
+      "case", "solver", "particles", "thr", "steps", "mat-p/s", "p-steps/s", "best", "wall/sim",
+      "PPE it", "visc it", "wall s", "B/part", "nb%", "rh%", "vis%", "asm%", "ppe%", "cor%",
+      "out%");
 }
 
 void print_legend() {
   fmt::print(
-      "Columns: p-steps/s = particle-steps per second of the time loop (the run of median loop "
-      "time of those repeated, --repeat; the set-up and the state at t = 0 are not steps); best "
+      "Columns: mat-p/s = material particle-steps per second (walls and dummies are cost, not "
+      "work); p-steps/s = particle-steps per second of the time loop, all particles (the run of "
+      "median loop time of those repeated, --repeat; the set-up and the state at t = 0 are not "
+      "steps); best "
       "= the fastest run's; wall/sim = the loop's wall s per simulated s; PPE it and visc it per "
       "step; wall s = the run's wall time, set-up included; B/part = peak resident memory per "
       "particle (bytes); the last seven: "

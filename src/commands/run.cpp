@@ -443,6 +443,9 @@ class CaseRun {
     j["final_checkpoint_seconds"] = final_checkpoint_seconds;
     j["particle_steps_per_second"] =
         loop_seconds > 0 ? double(ps_.size()) * st_.steps / loop_seconds : 0.0;
+    // The work: the material's particles (walls and dummies are cost, not work).
+    j["material_particle_steps_per_second"] =
+        loop_seconds > 0 ? double(fluid_) * st_.steps / loop_seconds : 0.0;
     j["wall_seconds_per_simulated_second"] =
         solver_.time() > 0 ? loop_seconds / solver_.time() : 0.0;
     j["ppe_iterations_per_step"] = st_.steps > 0 ? st_.ppe_iterations / st_.steps : 0.0;
