@@ -83,16 +83,24 @@ std::vector<std::size_t> particles_in_view(const VtuFrame& frame, const RenderOp
 void render_frame_png(const VtuFrame& frame, const RenderOptions& options,
                       const std::filesystem::path& png);
 
-// Renders every frame of run_dir/frames.pvd as the view says to run_dir/pictures/STEM_NNNNN.png,
-// STEM being <field> (side), <field>_mid-width or height_top, with one colour range and view for
-// the whole series and replacing the pictures of an earlier render of that stem; then, if ffmpeg
-// is on PATH, encodes run_dir/pictures/STEM.mp4 (otherwise says on stderr that the movie was
-// skipped). Reads time_unit_s, spacing_m and the case name from summary.json when present.
-// Returns 0; 1 (the usage exit code) for a missing run directory, an unknown field, a field
-// other than the default with the top view, mid-width or top of a 2D run, or a run without
-// frames; 4 (the I/O exit code) when a file cannot be read or written or ffmpeg fails; the
-// message is on stderr. quiet drops the progress lines, not the errors or the note on a skipped
-// movie.
+// The colour range and the region (m, in the view's two coordinates) that a frame is drawn with
+// when options give neither: what a series takes the union of. Throws as render_frame_png.
+struct FrameExtent {
+  std::optional<ColourRange> range;
+  std::array<double, 4> region{};
+};
+FrameExtent frame_extent(const VtuFrame& frame, const RenderOptions& options);
+
+// (render_series.cpp) Renders every frame of run_dir/frames.pvd as the view says to
+// run_dir/pictures/STEM_NNNNN.png, STEM being <field> (side), <field>_mid-width or height_top, with
+// one colour range and view for the whole series and replacing the pictures of an earlier render of
+// that stem; then, if ffmpeg is on PATH, encodes run_dir/pictures/STEM.mp4 (otherwise says on
+// stderr that the movie was skipped). Reads time_unit_s, spacing_m and the case name from
+// summary.json when present. Returns 0; 1 (the usage exit code) for a missing run directory, an
+// unknown field, a field other than the default with the top view, mid-width or top of a 2D run, or
+// a run without frames; 4 (the I/O exit code) when a file cannot be read or written or ffmpeg
+// fails; the message is on stderr. quiet drops the progress lines, not the errors or the note on a
+// skipped movie.
 int render_run(const std::filesystem::path& run_dir, const std::string& field, RenderView view,
                bool quiet);
 
