@@ -101,8 +101,24 @@ void NeighborList<D>::build(ParticleSet<D>& particles, const Box<D>& box, double
   if (!(radius > 0.0)) throw std::invalid_argument("neighbour radius must be positive");
   radius_ = radius;
   box_ = box;
-  sort_by_cell(particles, size_cells(), sort);
+  const std::size_t ncells = size_cells();
+  sort_by_cell(particles, ncells, sort);
   const std::size_t n = particles.size();
+  const auto& kind = particles.kind();
+  // The cells whose stencil holds material: only there can a wall or dummy particle have a
+  // neighbour that is material, so only there are their lists made.
+  near_material_.assign(ncells, 0);
+  {
+    std::vector<char> holds(ncells, 0);
+    for (std::size_t i = 0; i < n; ++i)
+      if (is_fluid(kind[i])) holds[cell_of_particle_[i]] = 1;
+    for (std::size_t c = 0; c < ncells; ++c)
+      if (holds[c])
+        for_each_stencil_run(c, [&](std::size_t c0, std::size_t c1) {
+          std::fill(near_material_.begin() + static_cast<std::ptrdiff_t>(c0),
+                    near_material_.begin() + static_cast<std::ptrdiff_t>(c1) + 1, 1);
+        });
+  }
   const auto& x = particles.position();
   const double r2 = radius * radius;
   const bool any_periodic =
@@ -120,12 +136,12 @@ void NeighborList<D>::build(ParticleSet<D>& particles, const Box<D>& box, double
   {
     const auto nblocks = static_cast<std::size_t>(omp_get_num_threads() * blocks_per_thread);
     if (omp_get_thread_num() == 0) used_blocks = nblocks;
-    claim_blocks(
-        [&](int b) { list_block(static_cast<std::size_t>(b), nblocks, x, r2, any_periodic); });
+    claim_blocks([&](int b) {
+      list_block(static_cast<std::size_t>(b), nblocks, x, kind, r2, any_periodic);
+    });
   }
   // A team smaller than asked for: the unused blocks hold nothing.
   for (std::size_t b = used_blocks; b < blocks_.size(); ++b) blocks_[b] = IndexBlock{};
-  const auto& kind = particles.kind();
   work_.resize(n + 1);
   work_[0] = 0;
   for (std::size_t i = 0; i < n; ++i) {
@@ -193,13 +209,21 @@ void NeighborList<D>::sort_by_cell(ParticleSet<D>& particles, std::size_t ncells
     for (int k = 0; k < D; ++k) sorted_x_[k][q] = x[order_[q]][k];
 }
 
-// The (2 reach + 1)^D cells around i's cell, with wrap-around on periodic axes. Along axis 0
-// the cells of a stencil row are consecutive, and after a sort by cell so are their particles:
-// each row is one range of cells (two where a periodic seam cuts it), in ascending order.
+// The (2 reach + 1)^D cells around a cell, with wrap-around on periodic axes. Along axis 0 the
+// cells of a stencil row are consecutive, and after a sort by cell so are their particles: each
+// row is one range of cells (two where a periodic seam cuts it), in ascending order.
 template <int D>
 template <typename Run>
 void NeighborList<D>::for_each_candidate_run(std::size_t i, Run&& run) const {
-  std::size_t ci = cell_of_particle_[i];
+  for_each_stencil_run(cell_of_particle_[i], [&](std::size_t c0, std::size_t c1) {
+    run(cell_start_[c0], cell_start_[c1 + 1]);
+  });
+}
+
+template <int D>
+template <typename Run>
+void NeighborList<D>::for_each_stencil_run(std::size_t cell, Run&& run) const {
+  std::size_t ci = cell;
   std::array<int, D> idx{};
   for (int k = 0; k < D; ++k) {
     idx[k] = static_cast<int>(ci % static_cast<std::size_t>(ncell_[k]));
@@ -240,15 +264,15 @@ void NeighborList<D>::for_each_candidate_run(std::size_t i, Run&& run) const {
     }
     if (!inside) continue;
     for (int r = 0; r < nruns; ++r)
-      run(cell_start_[row + static_cast<std::size_t>(runs[r][0])],
-          cell_start_[row + static_cast<std::size_t>(runs[r][1]) + 1]);
+      run(row + static_cast<std::size_t>(runs[r][0]), row + static_cast<std::size_t>(runs[r][1]));
   }
 }
 
 // The lists of block ub of nblocks (equal particle counts), into the block's own array.
 template <int D>
 void NeighborList<D>::list_block(std::size_t ub, std::size_t nblocks, const std::vector<Vec<D>>& x,
-                                 double r2, bool any_periodic) {
+                                 const std::vector<std::int32_t>& kind, double r2,
+                                 bool any_periodic) {
   const std::size_t n = x.size();
   std::array<const double*, D> xs;
   for (int k = 0; k < D; ++k) xs[k] = sorted_x_[k].data();
@@ -271,6 +295,10 @@ void NeighborList<D>::list_block(std::size_t ub, std::size_t nblocks, const std:
   std::size_t count = 0;
   for (std::size_t i = lo; i < hi; ++i) {
     const std::size_t start = count;
+    if (!is_fluid(kind[i]) && !near_material_[cell_of_particle_[i]]) {
+      offsets_[i + 1] = 0;  // a wall or dummy particle far from the material: no list
+      continue;
+    }
     const Vec<D> xi = x[i];
     for_each_candidate_run(i, [&](std::uint32_t q0, std::uint32_t q1) {
       const std::size_t room = count + (q1 - q0);  // append_within writes every candidate

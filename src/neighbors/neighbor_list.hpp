@@ -60,7 +60,10 @@ template <int D>
 class NeighborList {
  public:
   // Builds the lists of all pairs closer than radius (self pairs not listed), after sorting the
-  // particles by cell (every registered field follows) as `sort` says.
+  // particles by cell (every registered field follows) as `sort` says. A wall or dummy particle
+  // whose cell's stencil holds no material (fluid) particle gets an empty list: it has no pair
+  // with the material, and what it would list (other walls) no operator of the step reads. Every
+  // pair with a material particle stays listed on both sides.
   enum class Sort {
     always,
     never,
@@ -174,8 +177,11 @@ class NeighborList {
   void sort_by_cell(ParticleSet<D>& particles, std::size_t ncells, Sort sort);
   template <typename Run>
   void for_each_candidate_run(std::size_t i, Run&& run) const;
-  void list_block(std::size_t ub, std::size_t nblocks, const std::vector<Vec<D>>& x, double r2,
-                  bool any_periodic);
+  // run(c0, c1) for each range of cells c0..c1 (inclusive) of a cell's stencil.
+  template <typename Run>
+  void for_each_stencil_run(std::size_t cell, Run&& run) const;
+  void list_block(std::size_t ub, std::size_t nblocks, const std::vector<Vec<D>>& x,
+                  const std::vector<std::int32_t>& kind, double r2, bool any_periodic);
 
   double radius_ = 0.0;
   Box<D> box_;
@@ -183,6 +189,7 @@ class NeighborList {
   Vec<D> cell_size_ = Vec<D>::zero();
   std::vector<std::uint32_t> cell_start_;  // counting sort: first particle of each cell
   std::vector<std::uint32_t> cell_of_particle_;
+  std::vector<char> near_material_;  // cells whose stencil holds a fluid particle
   std::vector<std::uint32_t> order_;
   // Coordinate k of particle order_[q] at [k][q]: the search reads its candidates contiguously.
   std::array<std::vector<double>, D> sorted_x_;

@@ -11,7 +11,8 @@ namespace granmps {
 // a neighbour count below count_ratio times the lattice count. The number density alone flags
 // interior particles whenever the packing fluctuates; the count is far less noisy (Tanaka &
 // Masunaga 2010), so requiring both removes false interior surface particles. Dummy particles
-// are never surface particles. Returns the number of surface particles.
+// are never surface particles. Returns the number of material particles on the surface (a wall
+// particle far from the material has no neighbour list and reads as surface: nothing uses it).
 template <int D>
 int mark_free_surface(const Neighborhood<D>& nb, const std::vector<std::int32_t>& kind,
                       const KernelRadius& kr, double beta, double count_ratio,
@@ -23,7 +24,7 @@ int mark_free_surface(const Neighborhood<D>& nb, const std::vector<std::int32_t>
     const bool flagged =
         !is_dummy(kind[i]) && number_density[i] < beta * kr.n0 && count < count_limit;
     surface[i] = flagged ? 1 : 0;
-    total += flagged ? 1 : 0;
+    total += flagged && is_fluid(kind[i]) ? 1 : 0;
   });
 }
 
