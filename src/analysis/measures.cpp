@@ -264,15 +264,23 @@ RadialSurfaces radial_surfaces(const ParticleSet<D>& ps, const CaseInfo& info) {
     const int n = info.quarter ? per_quarter : 4 * per_quarter;
     const double span = (info.quarter ? 0.5 : 2.0) * std::numbers::pi / n;  // rad a sector
     const double r_max = std::max(info.domain_x_hi - info.axis_x, info.axis_x - info.domain_x_lo);
+    // Each particle's radius and sector, once for all the sectors' profiles.
+    const std::size_t count = ps.size();
+    std::vector<double> radius(count);
+    std::vector<int> sector_of(count);
+#pragma omp parallel for schedule(static)
+    for (std::size_t i = 0; i < count; ++i) {
+      const double dx = x[i][0] - info.axis_x, dz = x[i][2] - info.axis_z;
+      double angle = std::atan2(dz, dx);
+      if (angle < 0.0) angle += 2.0 * std::numbers::pi;
+      // a quarter's particles pushed a little past its planes count in its first or last
+      if (info.quarter && angle > std::numbers::pi) angle = 0.0;
+      radius[i] = std::hypot(dx, dz);
+      sector_of[i] = std::min(n - 1, static_cast<int>(angle / span));
+    }
     for (int k = 0; k < n; ++k)
       r.sectors.push_back(profile_along(ps, 0.5 * R0, r_max, l0, [&](std::size_t i) {
-        const double dx = x[i][0] - info.axis_x, dz = x[i][2] - info.axis_z;
-        double angle = std::atan2(dz, dx);
-        if (angle < 0.0) angle += 2.0 * std::numbers::pi;
-        // a quarter's particles pushed a little past its planes count in its first or last
-        if (info.quarter && angle > std::numbers::pi) angle = 0.0;
-        const int sector = std::min(n - 1, static_cast<int>(angle / span));
-        return sector == k ? std::hypot(dx, dz) : std::numeric_limits<double>::quiet_NaN();
+        return sector_of[i] == k ? radius[i] : std::numeric_limits<double>::quiet_NaN();
       }));
     r.mean = mean_profile(r.sectors.data(), r.sectors.data() + n);
   } else {

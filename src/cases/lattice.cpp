@@ -51,24 +51,20 @@ void add_tank_walls(ParticleSet<D>& ps, double x_lo, int nx, int ny, int nz, boo
              {i >= nx ? i - nx : -1, wall_face(0, -1)},
              {D == 3 && k < 0 ? -k - 1 : -1, wall_face(2, +1)},
              {D == 3 && k >= nz ? k - nz : -1, wall_face(2, -1)}}};
-        int depth = -1, side_depth = -1;
+        int depth = -1;
         std::int32_t faces = 0;
         for (const auto& [d, face] : walls) {
           if (d < 0) continue;
           faces |= face;
-          if (face & (wall_face(2, +1) | wall_face(2, -1)))
-            side_depth = d;
-          else
-            depth = std::max(depth, d);
+          depth = std::max(depth, d);
         }
-        const int group = side_depth > depth ? side_walls : tank_walls;
-        depth = std::max(depth, side_depth);
         if (depth < 0) continue;  // inside the tank
         Vec<D> x = Vec<D>::zero();
         x[0] = x_lo + (i + 0.5) * l0;
         x[1] = (j + 0.5) * l0;
         if constexpr (D == 3) x[2] = (k + 0.5) * l0;
-        const std::size_t id = ps.add(x, depth < wall_layers ? Kind::wall : Kind::dummy, group);
+        const std::size_t id =
+            ps.add(x, depth < wall_layers ? Kind::wall : Kind::dummy, tank_walls);
         ps.integer("wall_faces")[id] = faces;
       }
 }

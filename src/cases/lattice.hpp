@@ -38,9 +38,9 @@ int whole_spacings(const CaseParams& p, const std::string& key, double length, d
 // Walls of a tank whose inner region is x in [x_lo, x_lo + nx l0], y >= 0 (and z in [0, nz l0]
 // in 3D), up to y = ny l0. A lattice site belongs to the wall whose depth (in layers, 0 at the
 // inner face) is the largest that claims it; the first wall_layers are wall particles, the rest
-// dummies. Each site records the faces it lies behind (wall_faces: a corner's two or three). The
-// side walls of a 3D tank (the sites deeper in z than in x and y) are wall group side_walls, the
-// rest tank_walls.
+// dummies. Each site records the faces it lies behind (wall_faces: a corner's two or three), by
+// which the walls' laws tell the floor, the end walls and the side walls apart; all are wall group
+// tank_walls.
 template <int D>
 void add_tank_walls(ParticleSet<D>& ps, double x_lo, int nx, int ny, int nz, bool left, bool right,
                     int layers, int wall_layers, double l0);

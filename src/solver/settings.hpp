@@ -14,10 +14,9 @@ enum class ViscosityScheme { implicit, explicit_ };
 enum class PpeSource { mixed, pnd };
 enum class WallFriction { no_slip, coulomb };
 
-// The wall groups that the case builders assign and the walls' laws read: the tank (its floor and
-// end walls, and in 3D its side walls unless they are a channel's), a gate, and the side walls
-// of a 3D tank.
-enum WallGroup : int { tank_walls = 0, gate_walls = 1, side_walls = 2 };
+// The wall groups that the case builders assign: the tank's walls (which face is which, the
+// particles' wall_faces say) and a gate, which may move and always holds.
+enum WallGroup : int { tank_walls = 0, gate_walls = 1 };
 
 // A wall group moves with a prescribed velocity between start and stop times (a lifted gate).
 template <int D>
