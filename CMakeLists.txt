@@ -73,6 +73,7 @@ if(GRANMPS_FUZZ)
   # The parser and what declares its keys: the key table, the case types and the rheology laws.
   file(GLOB GRANMPS_PARSER_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/src/config/*.cpp
        ${CMAKE_SOURCE_DIR}/src/cases/*.cpp ${CMAKE_SOURCE_DIR}/src/physics/rheology*.cpp
+       ${CMAKE_SOURCE_DIR}/src/physics/wall_lattice.cpp
        ${CMAKE_SOURCE_DIR}/src/physics/laws/*.cpp)
   add_executable(fuzz_case_parser tests/fuzz/fuzz_case_parser.cpp ${GRANMPS_PARSER_SOURCES})
   target_include_directories(fuzz_case_parser PRIVATE ${CMAKE_SOURCE_DIR}/src)

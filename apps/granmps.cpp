@@ -26,8 +26,10 @@ int check(const std::string& file, const std::vector<std::string>& sets) {
   // machine holds), as a run would build it.
   const BuildCount particles = check_build(p);
   fmt::print("{}", p.to_toml());
-  fmt::print("# {} particles ({} material, the rest walls and dummies)\n", particles.total,
-             particles.material);
+  fmt::print(
+      "# {} material particles, {} of a gate; the tank's walls have {:.0f} wall and "
+      "dummy sites, particles where the material can reach them (numerics.wall_sites)\n",
+      particles.material, particles.total - particles.material, particles.wall_sites);
   fmt::print("# {}: valid\n", file);
   return exit_ok;
 }

@@ -94,6 +94,14 @@ BuiltCase<D> build_case_unchecked(const CaseParams& p, ParticleSet<D>& ps) {
   CaseBuild<D> build{p, ps, s, info, info.spacing, layers, wall_layers, s.density * info.gravity};
   const CaseExtent extent = case_type(info.type).build(build);
   if (ps.size() == 0) p.fail("numerics.spacing", "no particle was created");
+  if (s.tank_walls) {
+    // The walls' particle ids follow the material's and the gates'. The memory check: all
+    // the sites where all become particles; else the solver's two flags a brick of sites
+    // (WallSites), a particle's budget for every 1e4 sites of the tank's box.
+    s.tank_walls->first_id = static_cast<std::int32_t>(ps.size());
+    check_room(ps.size(),
+               s.all_wall_sites ? s.tank_walls->wall_sites() : s.tank_walls->box_sites() / 1e4);
+  }
   info.domain_x_lo = extent.x_lo;
   info.domain_x_hi = extent.x_hi;
   info.width = extent.nz * info.spacing;
@@ -132,10 +140,11 @@ namespace {
 template <int D>
 BuildCount count_built(const CaseParams& p) {
   ParticleSet<D> ps;
-  build_case<D>(p, ps);
+  const BuiltCase<D> bc = build_case<D>(p, ps);
   BuildCount c;
   c.total = ps.size();
   for (const auto k : ps.kind()) c.material += is_fluid(k) ? 1 : 0;
+  if (bc.settings.tank_walls) c.wall_sites = bc.settings.tank_walls->wall_sites();
   return c;
 }
 }  // namespace

@@ -54,15 +54,18 @@ struct BuiltCase {
   CaseInfo info;
 };
 
-// Fills particles (fluid, walls, dummies; a gate as wall group 1) and returns the settings.
+// Fills particles (fluid; a gate as wall group gate_walls) and returns the settings, with the
+// tank's walls as a lattice (SolverSettings::tank_walls).
 // Throws CaseError naming the key for inconsistent geometry.
 template <int D>
 BuiltCase<D> build_case(const CaseParams& params, ParticleSet<D>& particles);
 
 // Builds the case in its dimension as a run would, only to check it (CaseError on bad geometry,
-// too many particles); returns its particles: material and all.
+// too many particles); returns its particles: material and all, and the sites of the tank's
+// walls (of which the solver makes particles those within reach of the material).
 struct BuildCount {
   std::size_t material = 0, total = 0;
+  double wall_sites = 0.0;
 };
 BuildCount check_build(const CaseParams& params);
 

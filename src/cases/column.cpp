@@ -84,7 +84,7 @@ CaseExtent build_cylinder(CaseBuild<D>& c) {
     });
     e.top = H0;
     const double height = p.given("tank.height") ? p.number("tank.height") : 1.2 * H0;
-    add_tank_walls(c.particles, e.x_lo, n, cells(height, l0), e.nz, true, true, c.layers,
+    add_tank_walls(c.settings, e.x_lo, n, cells(height, l0), e.nz, true, true, c.layers,
                    c.wall_layers, l0);
     if (info.quarter)  // the planes x = 0 and z = 0 are the symmetry's: free slip
       for (const int axis : {0, 2}) c.settings.face_friction[wall_face_index(axis, +1)] = 0.0;
@@ -130,7 +130,7 @@ CaseExtent build_column(CaseBuild<D>& c) {
   add_fluid_block(c.particles, lo, hi, e.x_lo, l0, c.rho_g);
   e.top = H0;
   const double height = p.given("tank.height") ? p.number("tank.height") : 1.2 * H0;
-  add_tank_walls(c.particles, e.x_lo, nx, cells(height, l0), e.nz, p.boolean("tank.left_wall"),
+  add_tank_walls(c.settings, e.x_lo, nx, cells(height, l0), e.nz, p.boolean("tank.left_wall"),
                  p.boolean("tank.right_wall"), c.layers, c.wall_layers, l0);
   if (lift || info.settle) {
     const int ny_gate = cells(1.1 * H0, l0);

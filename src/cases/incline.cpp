@@ -42,7 +42,8 @@ CaseExtent build_incline(CaseBuild<D>& c) {
   e.top = depth;
   // The floor; in 3D with a channel its side walls too, to half the depth above the layer.
   const int wall_rows = D == 3 && p.given("channel.width") ? cells(1.5 * depth, l0) : 0;
-  add_tank_walls(c.particles, 0.0, nx, wall_rows, e.nz, false, false, c.layers, c.wall_layers, l0);
+  add_tank_walls(c.settings, 0.0, nx, wall_rows, e.nz, false, false, c.layers, c.wall_layers, l0);
+  s.tank_walls->periodic_x = true;
   c.info.incline_angle = theta;
   c.info.incline_depth = depth;
   c.info.H0 = depth;

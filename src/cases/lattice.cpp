@@ -2,7 +2,6 @@
 
 #include <fmt/format.h>
 #include <algorithm>
-#include <array>
 #include <cmath>
 
 #include <unistd.h>
@@ -36,37 +35,19 @@ int whole_spacings(const CaseParams& p, const std::string& key, double length, d
 }
 
 template <int D>
-void add_tank_walls(ParticleSet<D>& ps, double x_lo, int nx, int ny, int nz, bool left, bool right,
-                    int layers, int wall_layers, double l0) {
-  const int i_lo = left ? -layers : 0, i_hi = right ? nx + layers : nx;
-  const int k_lo = D == 3 ? -layers : 0, k_hi = D == 3 ? nz + layers : 1;
-  check_room(ps.size(), double(i_hi - i_lo) * double(ny + layers) * double(k_hi - k_lo));
-  for (int k = k_lo; k < k_hi; ++k)
-    for (int j = -layers; j < ny; ++j)
-      for (int i = i_lo; i < i_hi; ++i) {
-        // The walls behind whose faces the site lies: their depths and face bits.
-        const std::array<std::pair<int, std::int32_t>, 5> walls = {
-            {{j < 0 ? -j - 1 : -1, wall_face(1, +1)},
-             {i < 0 ? -i - 1 : -1, wall_face(0, +1)},
-             {i >= nx ? i - nx : -1, wall_face(0, -1)},
-             {D == 3 && k < 0 ? -k - 1 : -1, wall_face(2, +1)},
-             {D == 3 && k >= nz ? k - nz : -1, wall_face(2, -1)}}};
-        int depth = -1;
-        std::int32_t faces = 0;
-        for (const auto& [d, face] : walls) {
-          if (d < 0) continue;
-          faces |= face;
-          depth = std::max(depth, d);
-        }
-        if (depth < 0) continue;  // inside the tank
-        Vec<D> x = Vec<D>::zero();
-        x[0] = x_lo + (i + 0.5) * l0;
-        x[1] = (j + 0.5) * l0;
-        if constexpr (D == 3) x[2] = (k + 0.5) * l0;
-        const std::size_t id =
-            ps.add(x, depth < wall_layers ? Kind::wall : Kind::dummy, tank_walls);
-        ps.integer("wall_faces")[id] = faces;
-      }
+void add_tank_walls(SolverSettings<D>& s, double x_lo, int nx, int ny, int nz, bool left,
+                    bool right, int layers, int wall_layers, double l0) {
+  TankLattice<D> t;
+  t.x_lo = x_lo;
+  t.nx = nx;
+  t.ny = ny;
+  t.nz = D == 3 ? nz : 0;
+  t.left = left;
+  t.right = right;
+  t.layers = layers;
+  t.wall_layers = wall_layers;
+  t.l0 = l0;
+  s.tank_walls = t;
 }
 
 template <int D>
@@ -119,8 +100,10 @@ int add_fluid_block(ParticleSet<D>& ps, const Vec<D>& lo, const Vec<D>& hi, doub
   return count;
 }
 
-template void add_tank_walls(ParticleSet<2>&, double, int, int, int, bool, bool, int, int, double);
-template void add_tank_walls(ParticleSet<3>&, double, int, int, int, bool, bool, int, int, double);
+template void add_tank_walls(SolverSettings<2>&, double, int, int, int, bool, bool, int, int,
+                             double);
+template void add_tank_walls(SolverSettings<3>&, double, int, int, int, bool, bool, int, int,
+                             double);
 template void add_gate(ParticleSet<2>&, double, int, int, int, int, int, double);
 template void add_gate(ParticleSet<3>&, double, int, int, int, int, int, double);
 template int add_fluid_block(ParticleSet<2>&, const Vec<2>&, const Vec<2>&, double, double, double,

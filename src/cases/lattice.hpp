@@ -35,15 +35,13 @@ int cells(double length, double l0);
 // Number of lattice spacings in a length that must be a whole number of them; fails on `key`.
 int whole_spacings(const CaseParams& p, const std::string& key, double length, double l0);
 
-// Walls of a tank whose inner region is x in [x_lo, x_lo + nx l0], y >= 0 (and z in [0, nz l0]
-// in 3D), up to y = ny l0. A lattice site belongs to the wall whose depth (in layers, 0 at the
-// inner face) is the largest that claims it; the first wall_layers are wall particles, the rest
-// dummies. Each site records the faces it lies behind (wall_faces: a corner's two or three), by
-// which the walls' laws tell the floor, the end walls and the side walls apart; all are wall group
-// tank_walls.
+// The walls of a tank whose inner region is x in [x_lo, x_lo + nx l0], y >= 0 (and z in
+// [0, nz l0] in 3D), up to y = ny l0, with `layers` layers of which the first wall_layers are
+// wall particles (TankLattice): recorded in the settings, whose solver makes their sites
+// particles within reach of the material (docs/method.md, Walls).
 template <int D>
-void add_tank_walls(ParticleSet<D>& ps, double x_lo, int nx, int ny, int nz, bool left, bool right,
-                    int layers, int wall_layers, double l0);
+void add_tank_walls(SolverSettings<D>& s, double x_lo, int nx, int ny, int nz, bool left,
+                    bool right, int layers, int wall_layers, double l0);
 
 // A gate: a wall of `layers` lattice columns starting at x_face and extending away from the
 // column (direction +1 or -1), from the floor to height ny l0; wall group gate_walls.

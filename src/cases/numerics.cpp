@@ -10,6 +10,7 @@ namespace {
 enum class ViscosityChoice { automatic, implicit, explicit_ };
 enum class DivergenceForm { corrected, plain };
 enum class Escaped { fail, remove };
+enum class WallSitesChoice { near_material, all };
 
 // The registered preconditioners (linear/options.hpp) that a key offers: with automatic (the
 // PPE's) or without (the viscous solves').
@@ -156,6 +157,12 @@ std::vector<KeySpec> numerics_keys() {
   k.push_back(integer_key("numerics.wall_layers", 2, 1, 4,
                           "layers of wall particles (in the PPE); dummy layers complete the "
                           "kernel radius"));
+  k.push_back(choice_key<WallSitesChoice>(
+      "numerics.wall_sites", "near_material",
+      {{"near_material", WallSitesChoice::near_material}, {"all", WallSitesChoice::all}},
+      "which sites of the tank's walls are particles: near_material, those within two "
+      "neighbour radii of the material (no operator reads the others: the same flow at the "
+      "walls' cost of what the material touches); all, the whole tank (frames that show it)"));
   return k;
 }
 
@@ -187,6 +194,7 @@ template <int D>
 void read_numerics(const CaseParams& p, double max_viscosity, SolverSettings<D>& s) {
   for (const auto& [key, field] : number_settings<D>) s.*field = p.number(key);
   s.remove_escaped = p.choice<Escaped>("numerics.escaped_particles") == Escaped::remove;
+  s.all_wall_sites = p.choice<WallSitesChoice>("numerics.wall_sites") == WallSitesChoice::all;
   s.viscosity_scheme = viscosity_scheme(p, max_viscosity, s);
   s.corrected_velocity_gradient = p.boolean("numerics.corrected_velocity_gradient");
   s.gradient_form = p.choice<GradientForm>("numerics.gradient");

@@ -96,7 +96,7 @@ CaseExtent build_tank(CaseBuild<D>& c) {
   }
   read_front_thickness(p, "tank", c.info);
   const double height = p.given("tank.height") ? p.number("tank.height") : 1.2 * e.top;
-  add_tank_walls(c.particles, 0.0, nx, cells(height, l0), e.nz, p.boolean("tank.left_wall"),
+  add_tank_walls(c.settings, 0.0, nx, cells(height, l0), e.nz, p.boolean("tank.left_wall"),
                  p.boolean("tank.right_wall"), c.layers, c.wall_layers, l0);
   return e;
 }

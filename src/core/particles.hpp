@@ -30,6 +30,10 @@ inline bool is_boundary(std::int32_t k) {
   return !is_fluid(k);
 }
 
+// The wall groups that the case builders assign: the tank's walls (which face is which, the
+// particles' wall_faces say) and a gate, which may move and always holds.
+enum WallGroup : int { tank_walls = 0, gate_walls = 1 };
+
 // Whether a field is written to the VTU files; every field is always in checkpoints.
 enum class Output { yes, no };
 // Whether a field carries state from one step to the next (positions, velocities, the pressure
@@ -64,7 +68,7 @@ class ParticleSet {
     add_int("kind");
     add_int("id", Output::no);
     add_int("material", Output::no);
-    add_int("group", Output::no);  // wall group: 0 fixed walls, 1 gate, ...
+    add_int("group", Output::no);  // WallGroup of a wall or dummy particle
     // The faces of the lattice walls a wall particle belongs to (a corner's to two or three):
     // bit wall_face(a, +1) for a wall whose inward normal is +e_a, wall_face(a, -1) for -e_a.
     add_int("wall_faces", Output::no);

@@ -1,22 +1,20 @@
 // Numerical settings of one run, resolved from the case file (units in comments).
 #pragma once
 #include <array>
+#include <optional>
 #include <string>
 #include <vector>
 
 #include "core/vec.hpp"
 #include "linear/options.hpp"
 #include "mps/operators.hpp"
+#include "physics/wall_lattice.hpp"
 
 namespace granmps {
 
 enum class ViscosityScheme { implicit, explicit_ };
 enum class PpeSource { mixed, pnd };
 enum class WallFriction { no_slip, coulomb };
-
-// The wall groups that the case builders assign: the tank's walls (which face is which, the
-// particles' wall_faces say) and a gate, which may move and always holds.
-enum WallGroup : int { tank_walls = 0, gate_walls = 1 };
 
 // A wall group moves with a prescribed velocity between start and stop times (a lifted gate).
 template <int D>
@@ -82,7 +80,7 @@ struct SolverSettings {
   MatrixPrecision matrix_precision = MatrixPrecision::single;        // of both systems' entries
 
   // The side walls of a channel (docs/method.md, Channels): in 2D the drag 2 mu_w p+ / W against
-  // the velocity, in 3D Coulomb friction on the side walls (wall group 2); width 0: none.
+  // the velocity, in 3D Coulomb friction on the side walls' faces; width 0: none.
   double channel_width = 0.0;          // W, m
   double channel_wall_friction = 0.0;  // mu_w of the material on the side walls
 
@@ -92,6 +90,10 @@ struct SolverSettings {
   // side walls and the symmetry planes of a cylinder; a gate always holds.
   std::array<double, 2 * D> face_friction = filled<2 * D>(-1.0);
   std::vector<WallMotion<D>> wall_motions;
+  // The tank's walls, whose sites the solver makes particles within reach of the material, or
+  // everywhere where all_wall_sites (numerics.wall_sites; docs/method.md, Walls).
+  std::optional<TankLattice<D>> tank_walls;
+  bool all_wall_sites = false;
 
   Box<D> domain;  // particles leaving it stop the run
 };

@@ -35,6 +35,10 @@ Solver<D>::Solver(ParticleSet<D>& particles, SolverSettings<D> settings,
     ps_.add_scalar("wall_shear_stress", Output::yes, Lifetime::step);
   dt_ = s_.dt_initial > 0.0 ? s_.dt_initial : stable_dt();
   system_.set_precision(s_.matrix_precision);
+  // The walls are particles from the start (frames, counts), and sorted with the material, so
+  // that a run restarted from a checkpoint (whose particles replace these) steps as the one it
+  // continues.
+  build_neighbors();
 }
 
 template <int D>
@@ -97,9 +101,25 @@ void Solver<D>::refresh_diagnostics() {
 
 template <int D>
 void Solver<D>::build_neighbors() {
+  // Wall particles added or removed sit out of cell order: sorted now, so that the lists and the
+  // loops over them read the neighbours near each other in memory.
+  update_wall_sites();
   const double rmax = std::max({s_.re_density, s_.re_gradient, s_.re_laplacian});
-  neighbors_.build(ps_, s_.domain, (rmax + s_.neighbor_skin) * s_.spacing,
-                   NeighborList<D>::Sort::when_disordered);
+  neighbors_.build(
+      ps_, s_.domain, (rmax + s_.neighbor_skin) * s_.spacing,
+      walls_changed_ ? NeighborList<D>::Sort::always : NeighborList<D>::Sort::when_disordered);
+  walls_changed_ = false;
+}
+
+template <int D>
+void Solver<D>::update_wall_sites() {
+  if (!s_.tank_walls) return;
+  // A wall particle enters the step through a material particle's list (radius rmax + skin)
+  // and reads, for its own number density and PPE row, the sites within rmax of it: sites
+  // farther than their sum from all the material take part in nothing (docs/method.md, Walls).
+  const double rmax = std::max({s_.re_density, s_.re_gradient, s_.re_laplacian});
+  walls_changed_ |= wall_sites_.update(
+      ps_, *s_.tank_walls, (2.0 * rmax + s_.neighbor_skin) * s_.spacing, s_.all_wall_sites);
 }
 
 template <int D>

@@ -17,6 +17,7 @@
 #include "mps/operators.hpp"
 #include "neighbors/neighbor_list.hpp"
 #include "physics/rheology.hpp"
+#include "physics/wall_lattice.hpp"
 #include "solver/settings.hpp"
 
 namespace granmps {
@@ -88,7 +89,10 @@ class Solver {
   double max_fluid_speed() const;  // m/s
 
  private:
+  // The tank's wall sites within reach of the material made particles (WallSites), then the
+  // neighbour lists.
   void build_neighbors();
+  void update_wall_sites();
   void update_rheology();
   // u* (viscosity.cpp): explicit, or implicit with one SPD solve for the D components, with the
   // pair viscosity viscosity(i, j) and the side walls' drag coefficient drag(i); then the
@@ -180,6 +184,8 @@ class Solver {
   std::unique_ptr<Rheology> rheology_;
   KernelRadius k_density_, k_gradient_, k_laplacian_;
   NeighborList<D> neighbors_;
+  WallSites<D> wall_sites_;
+  bool walls_changed_ = false;  // since the last neighbour build: sort the particles
   double time_ = 0.0, dt_ = 0.0;
   StepStats stats_;
 
