@@ -188,7 +188,7 @@ nlohmann::json physics_of(const fs::path& summary) {
   for (const char* k :
        {"wall_seconds", "startup_seconds", "final_checkpoint_seconds", "loop_wall_seconds",
         "particle_steps_per_second", "material_particle_steps_per_second",
-        "wall_seconds_per_simulated_second", "phase_wall_seconds"})
+        "wall_seconds_per_simulated_second", "phase_wall_seconds", "walls_time_share_estimate"})
     j.erase(k);
   return j;
 }

@@ -129,10 +129,11 @@ TEST(WallSites, TheFlowIsTheWholeTanksFlow) {
     ASSERT_EQ(b.summary.at("status"), "completed") << b.failure;
     const double fa = a.summary.at("front_m").get<double>(),
                  fb = b.summary.at("front_m").get<double>();
-    std::printf("  %s: front %.12g m near the material, %.12g m whole tank; %lld and %lld "
-                "particles\n",
-                file.c_str(), fa, fb, a.summary.at("particles").get<long long>(),
-                b.summary.at("particles").get<long long>());
+    std::printf(
+        "  %s: front %.12g m near the material, %.12g m whole tank; %lld and %lld "
+        "particles\n",
+        file.c_str(), fa, fb, a.summary.at("particles").get<long long>(),
+        b.summary.at("particles").get<long long>());
     EXPECT_NEAR(fa, fb, 1e-9 * fb) << file;
     const double ka = a.summary.at("kinetic_energy").get<double>(),
                  kb = b.summary.at("kinetic_energy").get<double>();

@@ -1,5 +1,6 @@
 #include "commands/run_state.hpp"
 
+#include <algorithm>
 #include <cstdint>
 
 namespace granmps {
@@ -14,6 +15,7 @@ void LoopState::store(Checkpoint& c) const {
   c.ints["run/series_rows"] = {static_cast<std::int32_t>(series_rows)};
   c.reals["run/stop_time"] = {stop.peak, stop.stop};
   c.reals["run/phase_seconds"] = phase_seconds;
+  c.reals["run/work"] = std::vector<double>(work.begin(), work.end());
 }
 
 void LoopState::load(const Checkpoint& c) {
@@ -37,6 +39,9 @@ void LoopState::load(const Checkpoint& c) {
   phase_seconds = c.real_block("run/phase_seconds");
   if (phase_seconds.size() != phase_count + 2)
     throw CheckpointError(c.source.string() + ": malformed phase timings");
+  const auto& w = c.real_block("run/work");
+  if (w.size() != work.size()) throw CheckpointError(c.source.string() + ": malformed work");
+  std::copy(w.begin(), w.end(), work.begin());
 }
 
 }  // namespace granmps

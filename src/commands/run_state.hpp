@@ -2,6 +2,7 @@
 // counters, output schedule, the stop time and the phase timings. All of it goes into the
 // checkpoint, so that a restarted run continues bit-identically.
 #pragma once
+#include <array>
 #include <cmath>
 #include <vector>
 
@@ -40,6 +41,9 @@ struct LoopState {
   // Wall s per solver phase, then output (frames, series, profiles, checkpoints) and the
   // per-step backup of the state for retries.
   std::vector<double> phase_seconds = std::vector<double>(phase_count + 2, 0.0);
+  // Summed over the steps: StepStats::work (particles, list entries, PPE entries), then
+  // StepStats::wall_work.
+  std::array<double, 6> work{};
 
   // The "run/..." blocks of a checkpoint.
   void store(Checkpoint& c) const;

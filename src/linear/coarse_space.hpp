@@ -42,6 +42,7 @@ struct CoarseSpace {
     int first_row = 0, end_row = 0, base = 0;
     std::vector<int> az_group, e_col;
     std::vector<double> az_val, e_val;
+    std::vector<int> slot_of_group;  // assemble()'s work: where a group's sum is in its row
   };
   std::vector<ThreadPart> parts;
   const ThreadPart& az_part_of_row(int r) const {

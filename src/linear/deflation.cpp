@@ -40,6 +40,11 @@ void CoarseSpace::assemble(const CsrMatrix<T>& A) {
     tp.e_val.assign(slot_len, 0.0);
     std::array<int, max_slots> g;
     std::array<double, max_slots> v;
+    // Where each group's sum sits in g and v for the row at hand (-1: not yet in the row), so
+    // that a group is found without a search (in 3D a row meets some ten groups, and the
+    // search's exit was mispredicted at most changes of group).
+    tp.slot_of_group.assign(static_cast<std::size_t>(groups), -1);
+    int* slot_of = tp.slot_of_group.data();
     for (int r = lo; r < hi && !overflow; ++r) {
       // Row r's (group, sum) pairs, gathered in small arrays. Columns come in particle order,
       // sorted by cell, so a column's group is most often the previous column's: a run of
@@ -52,13 +57,13 @@ void CoarseSpace::assemble(const CsrMatrix<T>& A) {
         if (c == 0 || g[e] != h) {
           if (c > 0) v[e] += run;
           run = 0.0;
-          e = 0;
-          while (e < c && g[e] != h) ++e;
-          if (e == c) {
+          e = slot_of[h];
+          if (e < 0) {
             if (c == slots) {
               overflow = true;
               break;
             }
+            e = slot_of[h] = c;
             g[c] = h;
             v[c++] = 0.0;
           }
@@ -66,6 +71,7 @@ void CoarseSpace::assemble(const CsrMatrix<T>& A) {
         run += val[k];
       }
       if (c > 0 && !overflow) v[e] += run;
+      for (int f = 0; f < c; ++f) slot_of[g[f]] = -1;
       az_outer[static_cast<std::size_t>(r) + 1] = c;
       const auto row_slots = static_cast<std::size_t>(group[static_cast<std::size_t>(r)]) *
                              static_cast<std::size_t>(slots);

@@ -6,6 +6,7 @@
 #include <bit>
 #include <cmath>
 #include <cstring>
+#include <limits>
 #include <numeric>
 #include <stdexcept>
 #if defined(__AVX2__)
@@ -86,7 +87,7 @@ template <int D>
 std::size_t NeighborList<D>::cell_of(const Vec<D>& x) const {
   std::size_t c = 0;
   for (int k = D - 1; k >= 0; --k) {
-    int ic = static_cast<int>(std::floor((x[k] - box_.lo[k]) / cell_size_[k]));
+    int ic = static_cast<int>(std::floor((x[k] - grid_lo_[k]) / cell_size_[k]));
     // Clamping is monotone and contracts distances, so two particles within the radius still
     // land in the same or adjacent cells: the search stays exact for stray particles.
     ic = std::clamp(ic, 0, ncell_[k] - 1);
@@ -96,12 +97,12 @@ std::size_t NeighborList<D>::cell_of(const Vec<D>& x) const {
 }
 
 template <int D>
-void NeighborList<D>::build(ParticleSet<D>& particles, const Box<D>& box, double radius,
-                            Sort sort) {
+void NeighborList<D>::build(ParticleSet<D>& particles, const Box<D>& box, double radius, Sort sort,
+                            double cell) {
   if (!(radius > 0.0)) throw std::invalid_argument("neighbour radius must be positive");
   radius_ = radius;
   box_ = box;
-  const std::size_t ncells = size_cells();
+  const std::size_t ncells = size_cells(particles, cell);
   sort_by_cell(particles, ncells, sort);
   const std::size_t n = particles.size();
   const auto& kind = particles.kind();
@@ -152,20 +153,68 @@ void NeighborList<D>::build(ParticleSet<D>& particles, const Box<D>& box, double
 }
 
 template <int D>
-std::size_t NeighborList<D>::size_cells() {
+std::size_t NeighborList<D>::size_cells(const ParticleSet<D>& particles, double cell) {
   const Box<D>& box = box_;
   const double radius = radius_;
+  const double width =
+      cell > 0.0 ? std::clamp(cell, radius / max_reach, radius) : radius;  // at least
+  // The grid spans the particles (their extent within the box; NaN coordinates are left out
+  // and clamp into the edge cells): cells of one spacing over the room left above the
+  // material for splashes would outnumber the particles.
+  Vec<D> lo = box.lo, hi = box.hi;
+  {
+    const auto& x = particles.position();
+    const std::size_t n = x.size();
+    for (int k = 0; k < D; ++k) {
+      if (box.periodic[k] || n == 0) continue;
+      double a = std::numeric_limits<double>::infinity(), b = -a;
+#pragma omp parallel for schedule(static) reduction(min : a) reduction(max : b)
+      for (std::size_t i = 0; i < n; ++i) {
+        if (!(x[i][k] >= box.lo[k] && x[i][k] <= box.hi[k])) continue;  // strays clamp
+        a = std::min(a, x[i][k]);
+        b = std::max(b, x[i][k]);
+      }
+      // On whole cells from the box's corner, so that the cells stay where they were as the
+      // extent changes from step to step (shifted cells would put the particles out of order).
+      if (b >= a) {
+        lo[k] = box.lo[k] + std::floor((a - box.lo[k]) / width) * width;
+        hi[k] = std::min(box.hi[k], lo[k] + (std::floor((b - lo[k]) / width) + 1.0) * width);
+      }
+    }
+  }
+  grid_lo_ = lo;
   std::size_t ncells = 1;
+  double smallest = radius;
   for (int k = 0; k < D; ++k) {
-    const double L = box.hi[k] - box.lo[k];
-    if (!(L > 0.0)) throw std::invalid_argument("neighbour box has zero extent");
+    const double L = hi[k] - lo[k];
+    if (!(box.hi[k] - box.lo[k] > 0.0))
+      throw std::invalid_argument("neighbour box has zero extent");
     if (box.periodic[k] && L < 3.0 * radius)
       throw std::invalid_argument("a periodic length must be at least 3 neighbour radii");
-    // Cells of at least radius / reach: the (2 reach + 1)^D stencil covers the radius.
-    ncell_[k] = std::max(1, static_cast<int>(std::floor(L * reach / radius)));
-    cell_size_[k] = L / ncell_[k];
+    // Along a periodic axis the cells divide the period; along the others they are `width`
+    // wide (the last one up to twice that where the box ends).
+    ncell_[k] = std::max(1, static_cast<int>(std::floor(L / width + 1e-9)));
+    cell_size_[k] = box.periodic[k] ? L / ncell_[k] : width;
+    smallest = std::min(smallest, cell_size_[k]);
     ncells *= static_cast<std::size_t>(ncell_[k]);
   }
+  reach_ = std::max(1, static_cast<int>(std::ceil(radius / smallest - 1e-9)));
+  // The stencil's rows closer than the radius (the gap between two cells d cells apart along an
+  // axis is (|d| - 1) cells), each with the cells along x that stay within it.
+  const double r2 = radius * radius;
+  const auto gap = [&](int k, int d) {
+    const double g = std::max(0, std::abs(d) - 1) * cell_size_[k];
+    return g * g;
+  };
+  stencil_rows_.clear();
+  for (int dz = D == 3 ? -reach_ : 0; dz <= (D == 3 ? reach_ : 0); ++dz)
+    for (int dy = -reach_; dy <= reach_; ++dy) {
+      const double off_axis = gap(1, dy) + (D == 3 ? gap(D - 1, dz) : 0.0);
+      if (off_axis > r2) continue;
+      int along = reach_;
+      while (along > 0 && off_axis + gap(0, along) > r2) --along;
+      stencil_rows_.push_back({dy, dz, along});
+    }
   return ncells;
 }
 
@@ -209,9 +258,11 @@ void NeighborList<D>::sort_by_cell(ParticleSet<D>& particles, std::size_t ncells
     for (int k = 0; k < D; ++k) sorted_x_[k][q] = x[order_[q]][k];
 }
 
-// The (2 reach + 1)^D cells around a cell, with wrap-around on periodic axes. Along axis 0 the
-// cells of a stencil row are consecutive, and after a sort by cell so are their particles: each
-// row is one range of cells (two where a periodic seam cuts it), in ascending order.
+// The cells around a cell that hold candidates: within reach_ cells along each axis, and
+// closer to the cell than the radius (the gap between two cells d cells apart along an axis is
+// (|d| - 1) cells), with wrap-around on periodic axes. Along axis 0 the cells of a stencil row
+// are consecutive, and after a sort by cell so are their particles: each row is one range of
+// cells (two where a periodic seam cuts it), in ascending order, and so are the rows.
 template <int D>
 template <typename Run>
 void NeighborList<D>::for_each_candidate_run(std::size_t i, Run&& run) const {
@@ -229,42 +280,33 @@ void NeighborList<D>::for_each_stencil_run(std::size_t cell, Run&& run) const {
     idx[k] = static_cast<int>(ci % static_cast<std::size_t>(ncell_[k]));
     ci /= static_cast<std::size_t>(ncell_[k]);
   }
-  const int nx = ncell_[0], lo = idx[0] - reach, hi = idx[0] + reach;
-  std::array<std::array<int, 2>, 2> runs{};
-  int nruns = 0;
-  if (!box_.periodic[0]) {
-    runs[nruns++] = {std::max(lo, 0), std::min(hi, nx - 1)};
-  } else if (lo < 0) {
-    runs[nruns++] = {0, hi};
-    runs[nruns++] = {lo + nx, nx - 1};
-  } else if (hi >= nx) {
-    runs[nruns++] = {0, hi - nx};
-    runs[nruns++] = {lo, nx - 1};
-  } else {
-    runs[nruns++] = {lo, hi};
-  }
-  constexpr int width = 2 * reach + 1;
-  constexpr int nrows = D == 2 ? width : width * width;
-  for (int s = 0; s < nrows; ++s) {
-    int t = s;
-    std::size_t row = 0, stride = static_cast<std::size_t>(nx);
+  const int nx = ncell_[0];
+  const auto wrapped = [&](int k, int j, bool& inside) {
+    if (j >= 0 && j < ncell_[k]) return j;
+    inside = inside && box_.periodic[k];
+    return (j + ncell_[k]) % ncell_[k];
+  };
+  for (const auto& [dy, dz, along] : stencil_rows_) {
     bool inside = true;
-    for (int k = 1; k < D; ++k) {
-      int j = idx[k] + (t % width) - reach;
-      t /= width;
-      if (j < 0 || j >= ncell_[k]) {
-        if (!box_.periodic[k]) {
-          inside = false;
-          break;
-        }
-        j = (j + ncell_[k]) % ncell_[k];
-      }
-      row += static_cast<std::size_t>(j) * stride;
-      stride *= static_cast<std::size_t>(ncell_[k]);
-    }
+    std::size_t row =
+        static_cast<std::size_t>(wrapped(1, idx[1] + dy, inside)) * static_cast<std::size_t>(nx);
+    if constexpr (D == 3)
+      row += static_cast<std::size_t>(wrapped(2, idx[D - 1] + dz, inside)) *
+             static_cast<std::size_t>(nx) * static_cast<std::size_t>(ncell_[1]);
     if (!inside) continue;
-    for (int r = 0; r < nruns; ++r)
-      run(row + static_cast<std::size_t>(runs[r][0]), row + static_cast<std::size_t>(runs[r][1]));
+    const int lo = idx[0] - along, hi = idx[0] + along;
+    if (!box_.periodic[0]) {
+      run(row + static_cast<std::size_t>(std::max(lo, 0)),
+          row + static_cast<std::size_t>(std::min(hi, nx - 1)));
+    } else if (lo < 0) {
+      run(row, row + static_cast<std::size_t>(hi));
+      run(row + static_cast<std::size_t>(lo + nx), row + static_cast<std::size_t>(nx - 1));
+    } else if (hi >= nx) {
+      run(row, row + static_cast<std::size_t>(hi - nx));
+      run(row + static_cast<std::size_t>(lo), row + static_cast<std::size_t>(nx - 1));
+    } else {
+      run(row + static_cast<std::size_t>(lo), row + static_cast<std::size_t>(hi));
+    }
   }
 }
 

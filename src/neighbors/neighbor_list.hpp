@@ -72,11 +72,17 @@ class NeighborList {
     when_disordered,
   };
   static constexpr double disorder_limit = 0.1;
-  // Cells per radius: one, with a 3^D stencil. Smaller cells search fewer candidates, but the
-  // particles, sorted by cell, then lie in thinner strips and the PPE's products lose more than
-  // the search gains (docs/performance.md).
-  static constexpr int reach = 1;
-  void build(ParticleSet<D>& particles, const Box<D>& box, double radius, Sort sort);
+  // The cells: `cell` wide (at least radius / max_reach; 0: one radius), searched over a
+  // stencil of `reach` = ceil(radius / cell) cells each way, less the rows and cells of it that
+  // lie beyond the radius. Particles are sorted by cell, x fastest: with cells of one spacing
+  // they lie along x in rows one particle high (and deep), as on their lattice, a particle's
+  // candidates are a few runs of consecutive particles in ascending order (no row needs
+  // sorting), and the loops over the lists read short runs that the next particle reads again.
+  // In 3D that ran the loops over the material 1.3-2x faster than cells of one radius, and the
+  // search, with a third of the candidates, faster too (docs/performance.md).
+  static constexpr int max_reach = 8;
+  void build(ParticleSet<D>& particles, const Box<D>& box, double radius, Sort sort,
+             double cell = 0.0);
   void build(ParticleSet<D>& particles, const Box<D>& box, double radius, bool sort = true) {
     build(particles, box, radius, sort ? Sort::always : Sort::never);
   }
@@ -169,11 +175,12 @@ class NeighborList {
 
  private:
   std::size_t cell_of(const Vec<D>& x) const;
-  // The steps of build(): the cell grid over box_ for radius_ (returns the number of cells); the
+  // The steps of build(): the cell grid over the particles' extent within box_ (along periodic
+  // axes the period) with cells `cell` wide (returns the number of cells); the
   // particles' cells, their order by cell and, as `sort` says, the particles sorted by it, with
   // the coordinates in cell order (sorted_x_); run(q0, q1) for each range of candidates of
   // particle i (its stencil's cells); and the lists of one search block.
-  std::size_t size_cells();
+  std::size_t size_cells(const ParticleSet<D>& particles, double cell);
   void sort_by_cell(ParticleSet<D>& particles, std::size_t ncells, Sort sort);
   template <typename Run>
   void for_each_candidate_run(std::size_t i, Run&& run) const;
@@ -185,6 +192,10 @@ class NeighborList {
 
   double radius_ = 0.0;
   Box<D> box_;
+  Vec<D> grid_lo_ = Vec<D>::zero();  // the cell grid's corner
+  int reach_ = 1;
+  // The stencil's rows within the radius: offsets along y and z, and the cells each way along x.
+  std::vector<std::array<int, 3>> stencil_rows_;
   std::array<int, D> ncell_{};
   Vec<D> cell_size_ = Vec<D>::zero();
   std::vector<std::uint32_t> cell_start_;  // counting sort: first particle of each cell

@@ -80,6 +80,7 @@ void Solver<D>::step() {
   });
   timed(phase_free_surface, [&] { detect_free_surface(); });  // 5. n* and surface flags
   solve_pressure();  // 6. pressure Poisson equation (times its assembly and solve itself)
+  count_work();
   timed(phase_correction, [&] { correct(); });  // 7. u^{n+1}, r^{n+1}
   if (s_.shifting > 0.0)
     timed(phase_advection, [&] { shift(); });  // particle shifting: keeps the distribution regular
@@ -105,9 +106,11 @@ void Solver<D>::build_neighbors() {
   // loops over them read the neighbours near each other in memory.
   update_wall_sites();
   const double rmax = std::max({s_.re_density, s_.re_gradient, s_.re_laplacian});
+  // The particles in rows of the lattice's spacing (NeighborList::build).
   neighbors_.build(
       ps_, s_.domain, (rmax + s_.neighbor_skin) * s_.spacing,
-      walls_changed_ ? NeighborList<D>::Sort::always : NeighborList<D>::Sort::when_disordered);
+      walls_changed_ ? NeighborList<D>::Sort::always : NeighborList<D>::Sort::when_disordered,
+      s_.spacing);
   walls_changed_ = false;
 }
 
@@ -120,6 +123,28 @@ void Solver<D>::update_wall_sites() {
   const double rmax = std::max({s_.re_density, s_.re_gradient, s_.re_laplacian});
   walls_changed_ |= wall_sites_.update(
       ps_, *s_.tank_walls, (2.0 * rmax + s_.neighbor_skin) * s_.spacing, s_.all_wall_sites);
+}
+
+template <int D>
+void Solver<D>::count_work() {
+  const auto& kind = ps_.kind();
+  const int* ppe_outer = system_.outer();
+  const std::size_t n = ps_.size();
+  double walls = 0, lists = 0, wall_lists = 0, ppe = 0, wall_ppe = 0;
+#pragma omp parallel for schedule(static) reduction(+ : walls, lists, wall_lists, ppe, wall_ppe)
+  for (std::size_t i = 0; i < n; ++i) {
+    const int r = row_of_[i];
+    const double list = static_cast<double>(neighbors_.count(i));
+    const double row = r >= 0 ? static_cast<double>(ppe_outer[r + 1] - ppe_outer[r]) : 0.0;
+    lists += list;
+    ppe += row;
+    if (is_fluid(kind[i])) continue;
+    walls += 1;
+    wall_lists += list;
+    wall_ppe += row;
+  }
+  stats_.work = {static_cast<double>(n), lists, ppe};
+  stats_.wall_work = {walls, wall_lists, wall_ppe};
 }
 
 template <int D>

@@ -54,6 +54,12 @@ struct StepStats {
   int collisions = 0;
   int escaped = 0;  // material particles removed after leaving the domain (remove_escaped)
   std::array<double, phase_count> phase_seconds{};  // wall s of this step per phase
+  // The step's work, all and the walls' (wall and dummy particles): particles, neighbour-list
+  // entries of their own lists, and PPE matrix entries of their rows.
+  struct Work {
+    double particles = 0, list_entries = 0, ppe_entries = 0;
+  };
+  Work work, wall_work;
 };
 
 template <int D>
@@ -93,6 +99,7 @@ class Solver {
   // neighbour lists.
   void build_neighbors();
   void update_wall_sites();
+  void count_work();  // StepStats::work and wall_work, after the PPE
   void update_rheology();
   // u* (viscosity.cpp): explicit, or implicit with one SPD solve for the D components, with the
   // pair viscosity viscosity(i, j) and the side walls' drag coefficient drag(i); then the
