@@ -36,7 +36,8 @@ int check(const std::string& file, const std::vector<std::string>& sets) {
 
 // The command line: the subcommands and the options they fill (some shared between them).
 struct Cli {
-  std::string case_file, out_dir, json_file, run_dir, field = "speed", view = "side", restart_dir;
+  std::string case_file, out_dir, json_file, run_dir, field = "speed", view = "side", restart_dir,
+                                                      bench_only;
   std::vector<std::string> sets;
   int threads = 0;
   int repeat = BenchOptions{}.repeat;
@@ -80,6 +81,9 @@ void add_bench_render_plot(CLI::App& app, Cli& c) {
   c.bench->add_option("--threads", c.threads, "OpenMP threads (default: all)")
       ->check(CLI::PositiveNumber);
   c.bench->add_flag("--quick", c.quick, "small sizes and short times only");
+  c.bench->add_option("--only", c.bench_only,
+                      "only the records whose name starts with this (e.g. channel3d); the "
+                      "speed-up and exponents need the whole bench");
   c.bench
       ->add_option("--repeat", c.repeat,
                    "runs of each short case; the record is the median, with the best (default 3)")
@@ -170,7 +174,8 @@ int dispatch(const Cli& c) {
   try {
     if (*c.check) return check(c.case_file, c.sets);
     if (*c.run) return run_command(c);
-    if (*c.bench) return run_bench(BenchOptions{c.threads, c.quick, c.json_file, c.repeat});
+    if (*c.bench)
+      return run_bench(BenchOptions{c.threads, c.quick, c.json_file, c.repeat, c.bench_only});
     if (*c.render) return render_run(c.run_dir, c.field, render_view(c.view), c.quiet);
     if (*c.plot) return plot_run(c.run_dir);
     if (*c.sweep) return run_sweep(c.sweep_opt);

@@ -157,5 +157,32 @@ TEST(Commands, BenchReportsTheMedianRun) {
   EXPECT_THROW(median_run({}), std::invalid_argument);
 }
 
+// The bench's 3D record (the quick one: a channel collapse of 10,240 grains, 10 steps): it
+// counts the material and reports the walls' shares. Within reach (6.7 l0) of the 16 x 20 x 32
+// block lie about 14,000 wall and dummy sites (the floor's 4 layers over 30 x 40 columns, two
+// side walls and the end wall, 4 layers over some 27 x 25 and 27 x 40): 58% of the particles,
+// so the share lies in [0.45, 0.65]; the estimated shares of time and memory lie below it, since
+// the material's loops, its viscous system and most PPE rows are the material's alone.
+TEST(Commands, BenchGivesTheThreeDimensionalRecordWithTheWallsShares) {
+  const fs::path json =
+      fs::temp_directory_path() / fmt::format("granmps_bench_{}.json", ::getpid());
+  const auto [rc, out] = shell(fmt::format("{} bench --quick --only channel3d --repeat 1 --json {}",
+                                           kExe.string(), json.string()));
+  ASSERT_EQ(rc, 0) << out;
+  EXPECT_NE(out.find("channel3d_N1e4: walls and dummies"), std::string::npos) << out;
+  const auto j = nlohmann::json::parse(slurp(json));
+  fs::remove(json);
+  ASSERT_EQ(j["records"].size(), 1u);
+  const auto& r = j["records"][0];
+  EXPECT_EQ(r["fluid_particles"].get<double>(), 16.0 * 20.0 * 32.0);
+  const double walls = r["walls_share"]["particles"].get<double>();
+  EXPECT_GT(walls, 0.45);
+  EXPECT_LT(walls, 0.65);
+  EXPECT_LT(r["walls_time_share_estimate"].get<double>(), walls);
+  EXPECT_LT(r["walls_memory_share_estimate"].get<double>(), walls);
+  EXPECT_GT(r["ppe_iterations_per_step"].get<double>(), 0.0);
+  EXPECT_GT(r["material_particle_steps_per_second"].get<double>(), 0.0);
+}
+
 }  // namespace
 }  // namespace granmps

@@ -11,6 +11,7 @@
 #include <filesystem>
 #include <nlohmann/json.hpp>
 #include <stdexcept>
+#include <tuple>
 #include <utility>
 
 #include "io/atomic_file.hpp"
@@ -103,6 +104,19 @@ nlohmann::json record_of(const BenchRun& b, const ChildRuns& runs) {
   r["peak_memory_bytes"] = memory;
   r["peak_memory_bytes_per_particle"] = memory / s["particles"].get<double>();
   r["peak_memory_bytes_per_material_particle"] = memory / s["fluid_particles"].get<double>();
+  if (s.contains("walls_share")) {
+    r["walls_share"] = s["walls_share"];
+    r["walls_time_share_estimate"] = s["walls_time_share_estimate"];
+    // The walls' memory: their particle fields and the solver's vectors over the particles (as
+    // many bytes again: u*, the divergence's velocity, scratch, the search's arrays), their own
+    // neighbour lists (4 bytes an entry) and their PPE rows (8: a single-precision entry and its
+    // column), over the peak resident memory.
+    const double per_particle = 2.0 * s["particle_field_bytes"].get<double>();
+    const double walls = s["wall_particles_mean"].get<double>() * per_particle +
+                         4.0 * s["wall_neighbour_list_entries_mean"].get<double>() +
+                         8.0 * s["wall_ppe_matrix_entries_mean"].get<double>();
+    r["walls_memory_share_estimate"] = memory > 0.0 ? walls / memory : 0.0;
+  }
   return r;
 }
 
@@ -230,6 +244,25 @@ BenchPlan bench_plan(const BenchOptions& opt, int threads) {
       {"column_5k", column,
        opt.quick ? std::vector<std::string>{"case.end_time=0.08"} : std::vector<std::string>{},
        threads});
+  // The 3D channel collapse of about 1e5 and 1e6 grains (1e4 for the quick bench), the column of
+  // cases/channel3d_a1.25.toml at L0/l0 = 34 and 74 (16): a few steps from rest.
+  const fs::path channel = fs::path(GRANMPS_SOURCE_DIR) / "cases" / "channel3d_a1.25.toml";
+  for (const auto& [label, across, steps] :
+       opt.quick ? std::vector<std::tuple<std::string, int, int>>{{"channel3d_N1e4", 16, 10}}
+                 : std::vector<std::tuple<std::string, int, int>>{{"channel3d_N1e5", 34, 20},
+                                                                  {"channel3d_N1e6", 74, 5}}) {
+    const double l0 = 0.05 / across;
+    const double end = steps * 0.025 * std::sqrt(l0 / 9.81);  // dt: the force-number limit
+    plan.runs.push_back(
+        {label,
+         channel,
+         {fmt::format("numerics.spacing={:.17g}", l0), fmt::format("case.end_time={:.6g}", end),
+          fmt::format("output.interval={:.6g}", end), "output.vtu=false",
+          "output.checkpoint_wall_interval=0"},
+         threads,
+         "default",
+         steps <= 5 ? 1 : opt.repeat});
+  }
   // The size sweep with each PPE solver, to choose by measurement; 5e3 and 5e4 are the sizes
   // issue #2 asks the bench for.
   const std::vector<double> sizes = opt.quick ? std::vector<double>{1e3, 5e3, 1e4}
@@ -366,7 +399,14 @@ std::size_t median_run(const std::vector<double>& seconds) {
 
 int run_bench(const BenchOptions& opt) {
   const int threads = opt.threads > 0 ? opt.threads : omp_get_num_procs();
-  const BenchPlan plan = bench_plan(opt, threads);
+  BenchPlan plan = bench_plan(opt, threads);
+  const auto chosen = [&](const BenchRun& b) { return b.label.rfind(opt.only, 0) == 0; };
+  if (!opt.only.empty()) {
+    std::erase_if(plan.runs, [&](const BenchRun& b) { return !chosen(b); });
+    plan.speedup_pairs.clear();
+    if (plan.runs.empty())
+      throw std::runtime_error(fmt::format("bench: no record is named {}...", opt.only));
+  }
   const fs::path dir = fs::temp_directory_path() / fmt::format("granmps_bench_{}", ::getpid());
   fs::create_directories(dir);
   print_header();
@@ -381,21 +421,34 @@ int run_bench(const BenchOptions& opt) {
   fs::remove_all(dir);
   const MachineState after = machine_state(threads);
 
+  for (const auto& r : records)
+    if (r.contains("walls_share"))
+      fmt::print(
+          "{}: walls and dummies {:.0f}% of the particles, about {:.0f}% of the steps' time and "
+          "{:.0f}% of the peak memory; {:.0f} bytes of peak memory a material particle; {:.1f} PPE "
+          "iterations a step\n",
+          r["case"].get<std::string>(), 100.0 * r["walls_share"]["particles"].get<double>(),
+          100.0 * r["walls_time_share_estimate"].get<double>(),
+          100.0 * r["walls_memory_share_estimate"].get<double>(),
+          r["peak_memory_bytes_per_material_particle"].get<double>(),
+          r["ppe_iterations_per_step"].get<double>());
   nlohmann::json derived;
   derived["speedup_particles"] = plan.n_speedup;
   derived["concurrent_slowdown_before"] = before.slowdown;
   derived["concurrent_slowdown_after"] = after.slowdown;
   derived["memory_bandwidth_gb_s_before"] = before.bandwidth;
   derived["memory_bandwidth_gb_s_after"] = after.bandwidth;
-  std::string speedups, exponents;
-  for (std::size_t vi = 0; vi < solver_variants().size(); ++vi)
-    derive_solver_figures(solver_variants()[vi], records, pair_ratios[vi], derived, speedups,
-                          exponents);
-  fmt::print(
-      "\nspeed-up from 1 to 2 threads at N = {:.0e} (the median of {} pairs' ratios, each pair's "
-      "runs back to back): {}\n",
-      plan.n_speedup, opt.repeat, speedups);
-  fmt::print("PPE solve time per step ~ N^p over the sweep: p = {}\n", exponents);
+  if (opt.only.empty()) {
+    std::string speedups, exponents;
+    for (std::size_t vi = 0; vi < solver_variants().size(); ++vi)
+      derive_solver_figures(solver_variants()[vi], records, pair_ratios[vi], derived, speedups,
+                            exponents);
+    fmt::print(
+        "\nspeed-up from 1 to 2 threads at N = {:.0e} (the median of {} pairs' ratios, each "
+        "pair's runs back to back): {}\n",
+        plan.n_speedup, opt.repeat, speedups);
+    fmt::print("PPE solve time per step ~ N^p over the sweep: p = {}\n", exponents);
+  }
   fmt::print(
       "machine: {} copies of a compute loop run at once took {:.2f}x its time alone before the "
       "runs and {:.2f}x after (1.00: the cores do not slow each other); memory bandwidth on {} "

@@ -1,6 +1,6 @@
-// `granmps bench`: speed figures for the two benchmark cases of cases/bench/ (the peers' problems)
-// and a size sweep of the dam break, each run as its own `granmps run` process, so that its peak
-// memory is its own.
+// `granmps bench`: speed figures for the two benchmark cases of cases/bench/ (the peers' problems),
+// the 3D channel collapse at 1e5 and 1e6 grains and a size sweep of the dam break, each run as its
+// own `granmps run` process, so that its peak memory is its own.
 #pragma once
 #include <cstddef>
 #include <string>
@@ -16,6 +16,9 @@ struct BenchOptions {
   // median loop time, with every run's time and the best. On a shared machine the same run's wall
   // time moves from minute to minute, so one run says little about the code.
   int repeat = 3;
+  // Only the records whose name starts with this (e.g. "channel3d"); empty: all. The derived
+  // figures (speed-up, exponents) need the whole bench.
+  std::string only;
 };
 
 // The run a repeated measurement reports: the one of median time (the lower median for an even

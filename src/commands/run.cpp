@@ -419,6 +419,13 @@ class CaseRun {
     return j;
   }
 
+  // The bytes of a particle's registered fields (ParticleSet).
+  static double particle_field_bytes(const ParticleSet<D>& ps) {
+    return static_cast<double>(ps.scalars().size() * sizeof(double) +
+                               ps.vectors().size() * sizeof(Vec<D>) +
+                               ps.ints().size() * sizeof(std::int32_t));
+  }
+
   // The walls' (wall and dummy particles') share of the steps' work: of the particles, of the
   // neighbour-list entries (their own lists) and of the PPE matrix entries (their rows), summed
   // over the steps; and (time_share) of the loop's time, estimated as each phase's time times the
@@ -483,7 +490,13 @@ class CaseRun {
       double time_share = 0.0;
       j["walls_share"] = walls_share(time_share);
       j["walls_time_share_estimate"] = time_share;
+      // Per step, for the walls' share of the memory (granmps bench).
+      j["neighbour_list_entries_mean"] = st_.work[1] / st_.steps;
+      j["wall_neighbour_list_entries_mean"] = st_.work[4] / st_.steps;
+      j["ppe_matrix_entries_mean"] = st_.work[2] / st_.steps;
+      j["wall_ppe_matrix_entries_mean"] = st_.work[5] / st_.steps;
     }
+    j["particle_field_bytes"] = particle_field_bytes(ps_);
     // The work: the material's particles (walls and dummies are cost, not work).
     j["material_particle_steps_per_second"] =
         loop_seconds > 0 ? double(fluid_) * st_.steps / loop_seconds : 0.0;
