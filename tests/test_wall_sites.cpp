@@ -110,10 +110,11 @@ TEST(WallSites, EverySiteWithinReachOfTheMaterialIsAParticle3d) {
 // runs along the floor, away from the walls above it) and a 3D channel collapse (the side walls
 // above the deposit, the floor ahead of the front) run with the walls near the material and with
 // the whole tank's. Only the order of the particles differs, so the operators' sums differ in
-// round-off, which the flow grows: the dam break's front at 0.1 s differs by 2e-12 of itself
-// and its kinetic energy by 1e-8 (and as much between 1 and 2 threads); 1e-9 and 1e-6 leave room
-// and still fail on one missing wall pair, which moves the front by a fraction of a spacing.
-// (By 0.15 s the splash has grown round-off into a jump of the front by l0/2 either way.)
+// round-off, which the flow grows: at 0.1 s the dam break's fronts differ by 1e-11 of the front
+// and its kinetic energies by 2e-8 (release build) to 9e-6 (the ASan preset's arithmetic).
+// A reach one wall radius short (3.6 l0: the walls' own number densities and PPE rows lose
+// sites) moves them by 1.5e-3 and 7.6e-4: 1e-6 and 1e-4 tell the two apart with a factor of
+// ten either way. (By 0.15 s the splash has grown round-off into a jump of the front by l0/2.)
 TEST(WallSites, TheFlowIsTheWholeTanksFlow) {
   const std::vector<std::pair<std::string, std::vector<std::string>>> runs = {
       {"dambreak.toml", {"case.end_time=0.1"}},
@@ -134,10 +135,10 @@ TEST(WallSites, TheFlowIsTheWholeTanksFlow) {
         "particles\n",
         file.c_str(), fa, fb, a.summary.at("particles").get<long long>(),
         b.summary.at("particles").get<long long>());
-    EXPECT_NEAR(fa, fb, 1e-9 * fb) << file;
+    EXPECT_NEAR(fa, fb, 1e-6 * fb) << file;
     const double ka = a.summary.at("kinetic_energy").get<double>(),
                  kb = b.summary.at("kinetic_energy").get<double>();
-    EXPECT_NEAR(ka, kb, 1e-6 * kb) << file;
+    EXPECT_NEAR(ka, kb, 1e-4 * kb) << file;
     EXPECT_EQ(a.summary.at("steps"), b.summary.at("steps")) << file;
     EXPECT_LT(a.summary.at("particles").get<double>(), b.summary.at("particles").get<double>())
         << file;

@@ -37,64 +37,82 @@ SurfaceProfile mean_profile(const SurfaceProfile* first, const SurfaceProfile* l
   return mean;
 }
 
-// The surface h along a coordinate, from x_lo to x_hi: along(i) gives particle i's coordinate,
-// or NaN where it does not count (surface_profile's strips, a cylinder's sectors).
-template <int D, typename Along>
-SurfaceProfile profile_along(const ParticleSet<D>& ps, double x_lo, double x_hi, double l0,
-                             const Along& along) {
-  SurfaceProfile s;
-  s.x_lo = x_lo;
-  s.width = l0;
+// The surfaces h along a coordinate, from x_lo to x_hi, of `groups` sets of the material
+// particles in one pass over them: place(i) gives particle i's set and coordinate, with set -1
+// where it does not count (a strip of surface_profile, a strip across a channel's width, a
+// cylinder's sector).
+template <int D, typename Place>
+std::vector<SurfaceProfile> profiles_along(const ParticleSet<D>& ps, double x_lo, double x_hi,
+                                           double l0, std::size_t groups, const Place& place) {
   const auto bins = static_cast<std::size_t>(std::max(1.0, std::ceil((x_hi - x_lo) / l0 - 1e-9)));
-  s.count.assign(bins, 0);
-  s.reach.assign(bins, x_lo);
-  s.top.assign(bins, 0.0);
+  std::vector<SurfaceProfile> profiles(groups);
+  for (SurfaceProfile& s : profiles) {
+    s.x_lo = x_lo;
+    s.width = l0;
+    s.count.assign(bins, 0);
+    s.reach.assign(bins, x_lo);
+    s.top.assign(bins, 0.0);
+  }
   const auto& x = ps.position();
   const auto& kind = ps.kind();
-  const std::size_t n = ps.size();
-  // The bin of each material particle inside [x_lo, x_hi), or bins (none).
-  const auto bin_of = [&](std::size_t i) {
-    if (!is_fluid(kind[i])) return bins;
-    const double b = std::floor((along(i) - x_lo) / l0);  // NaN: not counted
-    return !(b >= 0.0) ? bins : std::min(bins - 1, static_cast<std::size_t>(b));
-  };
+  const std::size_t n = ps.size(), none = groups * bins;
+  // Each material particle's (set, bin) as set * bins + bin, for those inside [x_lo, x_hi) of a
+  // set, or none; and its coordinate.
+  std::vector<std::size_t> slot(n, none);
+  std::vector<double> along(n, 0.0);
+#pragma omp parallel for schedule(static)
+  for (std::size_t i = 0; i < n; ++i) {
+    if (!is_fluid(kind[i])) continue;
+    const auto [g, a] = place(i);
+    const double b = std::floor((a - x_lo) / l0);  // NaN: not counted
+    if (g < 0 || !(b >= 0.0)) continue;
+    slot[i] = static_cast<std::size_t>(g) * bins + std::min(bins - 1, static_cast<std::size_t>(b));
+    along[i] = a;
+  }
+  std::vector<std::size_t> count(none, 0);
   for (std::size_t i = 0; i < n; ++i)
-    if (const std::size_t b = bin_of(i); b < bins) {
-      ++s.count[b];
-      s.reach[b] = std::max(s.reach[b], along(i) + 0.5 * l0);
+    if (const std::size_t k = slot[i]; k < none) {
+      ++count[k];
+      SurfaceProfile& s = profiles[k / bins];
+      s.reach[k % bins] = std::max(s.reach[k % bins], along[i] + 0.5 * l0);
     }
-  // The heights sorted by bin (a counting sort), then within each bin.
-  std::vector<std::size_t> start(bins + 1, 0);
-  for (std::size_t b = 0; b < bins; ++b) start[b + 1] = start[b] + s.count[b];
-  std::vector<double> y(start[bins]);
+  // The heights sorted by slot (a counting sort), then within each slot.
+  std::vector<std::size_t> start(none + 1, 0);
+  for (std::size_t k = 0; k < none; ++k) start[k + 1] = start[k] + count[k];
+  std::vector<double> y(start[none]);
   std::vector<std::size_t> next(start.begin(), start.end() - 1);
   for (std::size_t i = 0; i < n; ++i)
-    if (const std::size_t b = bin_of(i); b < bins) y[next[b]++] = x[i][1];
-  const auto segment = [&](std::size_t b) {
-    return std::pair{y.begin() + static_cast<std::ptrdiff_t>(start[b]),
-                     y.begin() + static_cast<std::ptrdiff_t>(start[b + 1])};
+    if (const std::size_t k = slot[i]; k < none) y[next[k]++] = x[i][1];
+  const auto segment = [&](std::size_t k) {
+    return std::pair{y.begin() + static_cast<std::ptrdiff_t>(start[k]),
+                     y.begin() + static_cast<std::ptrdiff_t>(start[k + 1])};
   };
-  for (std::size_t b = 0; b < bins; ++b) std::sort(segment(b).first, segment(b).second);
+  for (std::size_t k = 0; k < none; ++k) std::sort(segment(k).first, segment(k).second);
   // What stands is found in the window of the bin and its two neighbours (three spacings wide),
   // so that the disorder of a deposit, which leaves vertical gaps in a bin one spacing wide, does
   // not cut it; the bin's top is its highest particle below that.
   std::vector<double> pair, window;  // the sorted heights of two bins, then of three
-  for (std::size_t b = 0; b < bins; ++b) {
-    if (s.count[b] == 0) continue;
-    const auto [lo_first, lo_last] = segment(b > 0 ? b - 1 : b);
-    const auto [hi_first, hi_last] = segment(b + 1 < bins ? b + 1 : b);
-    pair.clear();
-    window.clear();
-    std::merge(lo_first, b > 0 ? lo_last : lo_first, hi_first, b + 1 < bins ? hi_last : hi_first,
-               std::back_inserter(pair));
-    std::merge(pair.begin(), pair.end(), segment(b).first, segment(b).second,
-               std::back_inserter(window));
-    const double standing = standing_height(window.begin(), window.end(), l0);
-    const auto [first, last] = segment(b);
-    const auto below = std::upper_bound(first, last, standing);
-    if (below != first) s.top[b] = *(below - 1) + 0.5 * l0;
+  for (std::size_t g = 0; g < groups; ++g) {
+    SurfaceProfile& s = profiles[g];
+    const std::size_t base = g * bins;
+    for (std::size_t b = 0; b < bins; ++b) s.count[b] = static_cast<int>(count[base + b]);
+    for (std::size_t b = 0; b < bins; ++b) {
+      if (s.count[b] == 0) continue;
+      const auto [lo_first, lo_last] = segment(base + (b > 0 ? b - 1 : b));
+      const auto [hi_first, hi_last] = segment(base + (b + 1 < bins ? b + 1 : b));
+      pair.clear();
+      window.clear();
+      std::merge(lo_first, b > 0 ? lo_last : lo_first, hi_first, b + 1 < bins ? hi_last : hi_first,
+                 std::back_inserter(pair));
+      std::merge(pair.begin(), pair.end(), segment(base + b).first, segment(base + b).second,
+                 std::back_inserter(window));
+      const double standing = standing_height(window.begin(), window.end(), l0);
+      const auto [first, last] = segment(base + b);
+      const auto below = std::upper_bound(first, last, standing);
+      if (below != first) s.top[b] = *(below - 1) + 0.5 * l0;
+    }
   }
-  return s;
+  return profiles;
 }
 
 }  // namespace
@@ -103,11 +121,11 @@ template <int D>
 SurfaceProfile surface_profile(const ParticleSet<D>& ps, double x_lo, double x_hi, double l0,
                                double z_lo, double z_hi) {
   const auto& x = ps.position();
-  return profile_along(ps, x_lo, x_hi, l0, [&](std::size_t i) {
+  return profiles_along(ps, x_lo, x_hi, l0, 1, [&](std::size_t i) {
     if constexpr (D == 3)
-      if (x[i][2] < z_lo || x[i][2] >= z_hi) return std::numeric_limits<double>::quiet_NaN();
-    return x[i][0];
-  });
+      if (x[i][2] < z_lo || x[i][2] >= z_hi) return std::pair{-1, 0.0};
+    return std::pair{0, x[i][0]};
+  })[0];
 }
 
 double front_position(const SurfaceProfile& s, double h_f, double* tip) {
@@ -239,11 +257,14 @@ template <int D>
 WidthSurfaces width_surfaces(const ParticleSet<D>& ps, const CaseInfo& info, double x_lo) {
   const double l0 = info.spacing;
   const auto n = static_cast<std::size_t>(std::max(1L, std::lround(info.width / l0)));
-  std::vector<SurfaceProfile> strip;
-  for (std::size_t k = 0; k < n; ++k)  // the outer strips take what lies beyond the walls' faces
-    strip.push_back(surface_profile(ps, x_lo, info.domain_x_hi, l0,
-                                    k == 0 ? -1e300 : double(k) * l0,
-                                    k + 1 == n ? 1e300 : double(k + 1) * l0));
+  const auto& x = ps.position();
+  // Strips one spacing wide from z = 0; the outer ones take what lies beyond the walls' faces.
+  const std::vector<SurfaceProfile> strip =
+      profiles_along(ps, x_lo, info.domain_x_hi, l0, n, [&](std::size_t i) {
+        const double k = D == 3 ? std::floor(x[i][D - 1] / l0) : 0.0;
+        const auto last = static_cast<double>(n - 1);
+        return std::pair{static_cast<int>(k >= 0.0 ? (k <= last ? k : last) : 0.0), x[i][0]};
+      });
   const SurfaceProfile* s = strip.data();
   const SurfaceProfile walls[2] = {strip.front(), strip.back()};
   return {mean_profile(s, s + n), mean_profile(s + (n - 1) / 2, s + n / 2 + 1),
@@ -278,10 +299,10 @@ RadialSurfaces radial_surfaces(const ParticleSet<D>& ps, const CaseInfo& info) {
       radius[i] = std::hypot(dx, dz);
       sector_of[i] = std::min(n - 1, static_cast<int>(angle / span));
     }
-    for (int k = 0; k < n; ++k)
-      r.sectors.push_back(profile_along(ps, 0.5 * R0, r_max, l0, [&](std::size_t i) {
-        return sector_of[i] == k ? radius[i] : std::numeric_limits<double>::quiet_NaN();
-      }));
+    r.sectors =
+        profiles_along(ps, 0.5 * R0, r_max, l0, static_cast<std::size_t>(n), [&](std::size_t i) {
+          return std::pair{sector_of[i], radius[i]};
+        });
     r.mean = mean_profile(r.sectors.data(), r.sectors.data() + n);
   } else {
     throw std::logic_error("a cylinder is 3D");
