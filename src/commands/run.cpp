@@ -419,42 +419,6 @@ class CaseRun {
     return j;
   }
 
-  // The bytes of a particle's registered fields (ParticleSet).
-  static double particle_field_bytes(const ParticleSet<D>& ps) {
-    return static_cast<double>(ps.scalars().size() * sizeof(double) +
-                               ps.vectors().size() * sizeof(Vec<D>) +
-                               ps.ints().size() * sizeof(std::int32_t));
-  }
-
-  // The walls' (wall and dummy particles') share of the steps' work: of the particles, of the
-  // neighbour-list entries (their own lists) and of the PPE matrix entries (their rows), summed
-  // over the steps; and (time_share) of the loop's time, estimated as each phase's time times the
-  // share of the work it does for the walls: the list share for the neighbour search and the free
-  // surface (number density over every listed particle), the PPE share for its assembly and solve,
-  // the particle share for the state's backup; the other phases work on the material only.
-  nlohmann::json walls_share(double& time_share) const {
-    const auto share = [&](int k) { return st_.work[k] > 0 ? st_.work[k + 3] / st_.work[k] : 0.0; };
-    const auto phase = [&](int ph) { return st_.phase_seconds[static_cast<std::size_t>(ph)]; };
-    double loop = 0.0;
-    for (int ph = 0; ph < phase_count; ++ph) loop += phase(ph);
-    loop += phase(phase_count + 1);
-    const double wall_time = (phase(phase_neighbors) + phase(phase_free_surface)) * share(1) +
-                             (phase(phase_ppe_assembly) + phase(phase_ppe_solve)) * share(2) +
-                             phase(phase_count + 1) * share(0);
-    nlohmann::json j;
-    j["particles"] = share(0);
-    j["neighbour_list_entries"] = share(1);
-    j["ppe_matrix_entries"] = share(2);
-    j["definition"] =
-        "wall and dummy particles' share of the particles, of the neighbour-list entries (their "
-        "own lists) and of the PPE matrix entries (their rows), over all steps; "
-        "walls_time_share_estimate: of the steps' wall time, each phase's time times the walls' "
-        "share of its work (lists for the search and the free surface, PPE entries for the "
-        "PPE, particles for the backup; the other phases work on the material)";
-    time_share = loop > 0.0 ? wall_time / loop : 0.0;
-    return j;
-  }
-
   // summary.json's content.
   nlohmann::json summary(int signal, double wall, double loop_seconds,
                          double final_checkpoint_seconds) const {
@@ -484,19 +448,8 @@ class CaseRun {
     j["final_checkpoint_seconds"] = final_checkpoint_seconds;
     // The particles vary where the walls follow the material: counted step by step.
     j["particle_steps_per_second"] = loop_seconds > 0 ? st_.work[0] / loop_seconds : 0.0;
-    if (st_.steps > 0) {
-      j["particles_mean"] = st_.work[0] / st_.steps;
-      j["wall_particles_mean"] = st_.work[3] / st_.steps;
-      double time_share = 0.0;
-      j["walls_share"] = walls_share(time_share);
-      j["walls_time_share_estimate"] = time_share;
-      // Per step, for the walls' share of the memory (granmps bench).
-      j["neighbour_list_entries_mean"] = st_.work[1] / st_.steps;
-      j["wall_neighbour_list_entries_mean"] = st_.work[4] / st_.steps;
-      j["ppe_matrix_entries_mean"] = st_.work[2] / st_.steps;
-      j["wall_ppe_matrix_entries_mean"] = st_.work[5] / st_.steps;
-    }
-    j["particle_field_bytes"] = particle_field_bytes(ps_);
+    add_work_summary(st_, j);
+    j["particle_field_bytes"] = ps_.field_bytes_per_particle();
     // The work: the material's particles (walls and dummies are cost, not work).
     j["material_particle_steps_per_second"] =
         loop_seconds > 0 ? double(fluid_) * st_.steps / loop_seconds : 0.0;

@@ -44,4 +44,34 @@ void LoopState::load(const Checkpoint& c) {
   std::copy(w.begin(), w.end(), work.begin());
 }
 
+void add_work_summary(const LoopState& st, nlohmann::json& j) {
+  if (st.steps <= 0) return;
+  const auto& w = st.work;
+  const auto share = [&](int k) { return w[k] > 0 ? w[k + 3] / w[k] : 0.0; };
+  const auto phase = [&](int ph) { return st.phase_seconds[static_cast<std::size_t>(ph)]; };
+  double loop = 0.0;
+  for (int ph = 0; ph < phase_count; ++ph) loop += phase(ph);
+  loop += phase(phase_count + 1);
+  const double wall_time = (phase(phase_neighbors) + phase(phase_free_surface)) * share(1) +
+                           (phase(phase_ppe_assembly) + phase(phase_ppe_solve)) * share(2) +
+                           phase(phase_count + 1) * share(0);
+  j["particles_mean"] = w[0] / st.steps;
+  j["wall_particles_mean"] = w[3] / st.steps;
+  j["neighbour_list_entries_mean"] = w[1] / st.steps;
+  j["wall_neighbour_list_entries_mean"] = w[4] / st.steps;
+  j["ppe_matrix_entries_mean"] = w[2] / st.steps;
+  j["wall_ppe_matrix_entries_mean"] = w[5] / st.steps;
+  j["walls_share"] = {
+      {"particles", share(0)},
+      {"neighbour_list_entries", share(1)},
+      {"ppe_matrix_entries", share(2)},
+      {"definition",
+       "wall and dummy particles' share of the particles, of the neighbour-list entries (their "
+       "own lists) and of the PPE matrix entries (their rows), over all steps; "
+       "walls_time_share_estimate: of the steps' wall time, each phase's time times the walls' "
+       "share of its work (lists for the search and the free surface, PPE entries for the PPE, "
+       "particles for the backup; the other phases work on the material)"}};
+  j["walls_time_share_estimate"] = loop > 0.0 ? wall_time / loop : 0.0;
+}
+
 }  // namespace granmps

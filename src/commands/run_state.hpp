@@ -4,6 +4,7 @@
 #pragma once
 #include <array>
 #include <cmath>
+#include <nlohmann/json.hpp>
 #include <vector>
 
 #include "io/checkpoint.hpp"
@@ -50,5 +51,13 @@ struct LoopState {
   // Throws CheckpointError when a block is missing or has the wrong size.
   void load(const Checkpoint& c);
 };
+
+// Adds to a summary the steps' work (LoopState::work) per step, and the walls' (wall and dummy
+// particles') share of it: of the particles, of the neighbour-list entries (their own lists)
+// and of the PPE matrix entries (their rows); and an estimate of their share of the loop's
+// time: each phase's time times the share of its work done for the walls (the list share for
+// the neighbour search and the free surface, the PPE share for its assembly and solve, the
+// particle share for the state's backup; the other phases work on the material only).
+void add_work_summary(const LoopState& st, nlohmann::json& summary);
 
 }  // namespace granmps

@@ -77,6 +77,11 @@ class ParticleSet {
   ParticleSet& operator=(const ParticleSet&) = delete;
 
   std::size_t size() const { return n_; }
+  // The bytes of one particle's registered fields.
+  double field_bytes_per_particle() const {
+    return static_cast<double>(scalars_.size() * sizeof(double) + vectors_.size() * sizeof(Vec<D>) +
+                               ints_.size() * sizeof(std::int32_t));
+  }
 
   std::vector<double>& add_scalar(const std::string& name, Output out = Output::yes,
                                   Lifetime life = Lifetime::state) {
