@@ -78,8 +78,9 @@ class NeighborList {
   // they lie along x in rows one particle high (and deep), as on their lattice, a particle's
   // candidates are a few runs of consecutive particles in ascending order (no row needs
   // sorting), and the loops over the lists read short runs that the next particle reads again.
-  // In 3D that ran the loops over the material 1.3-2x faster than cells of one radius, and the
-  // search, with a third of the candidates, faster too (docs/performance.md).
+  // In 3D that ran the loops over the material 1.3-2x faster than cells of one radius; the
+  // search reads a third of the candidates in shorter runs and takes a little longer
+  // (docs/performance.md).
   static constexpr int max_reach = 8;
   void build(ParticleSet<D>& particles, const Box<D>& box, double radius, Sort sort,
              double cell = 0.0);
