@@ -110,16 +110,24 @@ TEST(WallSites, EverySiteWithinReachOfTheMaterialIsAParticle3d) {
 // runs along the floor, away from the walls above it) and a 3D channel collapse (the side walls
 // above the deposit, the floor ahead of the front) run with the walls near the material and with
 // the whole tank's. Only the order of the particles differs, so the operators' sums differ in
-// round-off, which the flow grows: at 0.1 s the dam break's fronts differ by 1e-11 of the front
-// and its kinetic energies by 2e-8 (release build) to 9e-6 (the ASan preset's arithmetic).
-// A reach one wall radius short (3.6 l0: the walls' own number densities and PPE rows lose
-// sites) moves them by 1.5e-3 and 7.6e-4: 1e-6 and 1e-4 tell the two apart with a factor of
-// ten either way. (By 0.15 s the splash has grown round-off into a jump of the front by l0/2.)
+// round-off, which the flow grows: the dam break's kinetic energies differ by at most 8e-10 up to
+// 0.085 s and its fronts by 4e-10 at 0.1 s (release build), but by then the splash has grown the
+// round-off to 2e-4 in energy. A reach one wall radius short (3.6 l0: the walls' own number
+// densities and PPE rows lose sites) moves the energy by 4e-4 to 1.6e-3 from 0.075 s to 0.085 s
+// and the front by 3.5e-4 at 0.1 s. So the energies are compared row by row up to 0.085 s (the
+// channel: to its end) at 1e-5, the fronts at the end at 1e-6: each bar lies at least 40 times
+// below the short reach's figure and 1e4 times above the release build's round-off, which the
+// ASan preset's arithmetic grows further (9e-6 of the energy at 0.1 s).
 TEST(WallSites, TheFlowIsTheWholeTanksFlow) {
-  const std::vector<std::pair<std::string, std::vector<std::string>>> runs = {
-      {"dambreak.toml", {"case.end_time=0.1"}},
-      {"channel3d_a1.25.toml", {"numerics.spacing=1e-2", "case.end_time=0.15"}}};
-  for (const auto& [file, sets] : runs) {
+  struct Run {
+    std::string file;
+    std::vector<std::string> sets;
+    double energies_until;  // s
+  };
+  const std::vector<Run> runs = {
+      {"dambreak.toml", {"case.end_time=0.1"}, 0.085},
+      {"channel3d_a1.25.toml", {"numerics.spacing=1e-2", "case.end_time=0.15"}, 0.15}};
+  for (const auto& [file, sets, energies_until] : runs) {
     const std::string case_file = (kSourceDir / "cases" / file).string();
     std::vector<std::string> near = sets, all = sets;
     near.push_back("numerics.wall_sites=near_material");
@@ -136,10 +144,15 @@ TEST(WallSites, TheFlowIsTheWholeTanksFlow) {
         file.c_str(), fa, fb, a.summary.at("particles").get<long long>(),
         b.summary.at("particles").get<long long>());
     EXPECT_NEAR(fa, fb, 1e-6 * fb) << file;
-    const double ka = a.summary.at("kinetic_energy").get<double>(),
-                 kb = b.summary.at("kinetic_energy").get<double>();
-    EXPECT_NEAR(ka, kb, 1e-4 * kb) << file;
-    EXPECT_EQ(a.summary.at("steps"), b.summary.at("steps")) << file;
+    ASSERT_EQ(a.summary.at("steps"), b.summary.at("steps")) << file;
+    const auto &ta = a.series["t_s"], &ka = a.series["kinetic_energy"],
+               &kb = b.series["kinetic_energy"];
+    double worst = 0.0;
+    for (std::size_t k = 0; k < ta.size() && ta[k] <= energies_until + 1e-12; ++k)
+      if (kb[k] > 0.0) worst = std::max(worst, std::abs(ka[k] - kb[k]) / kb[k]);
+    std::printf("  %s: kinetic energies differ by at most %.2g of it up to %g s\n", file.c_str(),
+                worst, energies_until);
+    EXPECT_LT(worst, 1e-5) << file;
     EXPECT_LT(a.summary.at("particles").get<double>(), b.summary.at("particles").get<double>())
         << file;
   }

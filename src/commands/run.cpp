@@ -188,8 +188,8 @@ class CaseRun {
 
   void continue_from(const Checkpoint& resume) {
     load_particles(resume, ps_);
-    solver_.set_time(resume.real("solver/time"));
-    solver_.set_dt(resume.real("solver/dt"));
+    solver_.set_clock(resume.real("solver/time"), resume.real("solver/dt"),
+                      resume.real("solver/step_limit"));
     st_.load(resume);
     progress_.say(fmt::format("continuing from the checkpoint at t = {} s (step {:.0f})",
                               solver_.time(), st_.steps));
@@ -206,8 +206,8 @@ class CaseRun {
     }
     if (bc_.settings.wall_motions.empty()) remove_group(ps_, gate_walls);
     for (std::size_t i = 0; i < ps_.size(); ++i) u[i] = Vec<D>::zero();
-    solver_.set_time(0.0);
-    solver_.set_dt(solver_.stable_dt());
+    const double dt = solver_.stable_dt();
+    solver_.set_clock(0.0, dt, dt);
   }
 
   // The frame series, the surface profiles of a column and the time series, continued from the
@@ -358,6 +358,7 @@ class CaseRun {
     Checkpoint c;  // the run's state; the particle fields are streamed from ps_
     c.reals["solver/time"] = {solver_.time()};
     c.reals["solver/dt"] = {solver_.dt()};
+    c.reals["solver/step_limit"] = {solver_.step_limit()};
     LoopState now = st_;
     now.wall_seconds += seconds_since(wall0_);
     now.loop_seconds += seconds_since(loop0_);

@@ -92,9 +92,12 @@ void Solver<D>::assemble_ppe() {
   grounded_.assign(static_cast<std::size_t>(rows), 0);
   sol_.resize(rows);
   const double n0 = k_density_.n0;
-  // The number-density term relaxes over max(dt, tau): gamma_s rho / max(dt, tau)^2 times the
-  // compression, so that its kick does not grow as 1/dt when dt falls (docs/method.md, Pressure).
-  const double relax = std::max(dt, s_.density_relaxation_time);
+  // The number-density term relaxes over tau or the step's stability limit, the longer:
+  // gamma_s rho / relax^2 times the compression, so that its kick does not grow as 1/dt when dt
+  // falls, nor when a step is cut short to land on an output time or to retry (docs/method.md,
+  // Pressure). Without a tau, over dt (Tanaka & Masunaga 2010 as printed).
+  const double tau = s_.density_relaxation_time;
+  const double relax = tau > 0.0 ? std::max(step_limit_, tau) : dt;
   fill_rows([&](std::size_t i, int r, const auto& add) {
     // -<lap p> + (alpha rho/dt^2) p = -source: symmetric positive definite.
     double diag = s_.source == PpeSource::mixed ? s_.compressibility * rho / (dt * dt) : 0.0;

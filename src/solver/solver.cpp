@@ -31,9 +31,11 @@ Solver<D>::Solver(ParticleSet<D>& particles, SolverSettings<D> settings,
        {"number_density", "shear_rate", "I", "mu", "eta", "phi", "tau_xy", "p_plus"})
     if (!ps_.has(name)) ps_.add_scalar(name, Output::yes, Lifetime::step);
   if (!ps_.has("free_surface")) ps_.add_int("free_surface");
+  // (u^{n+1} - u^n)/dt of the last step, m/s^2: what tells a free fall (analysis/regimes.hpp).
+  if (!ps_.has("acceleration")) ps_.add_vector("acceleration", Output::yes, Lifetime::step);
   if (walls_slip() && !ps_.has("wall_shear_stress"))
     ps_.add_scalar("wall_shear_stress", Output::yes, Lifetime::step);
-  dt_ = s_.dt_initial > 0.0 ? s_.dt_initial : stable_dt();
+  dt_ = step_limit_ = s_.dt_initial > 0.0 ? s_.dt_initial : stable_dt();
   system_.set_precision(s_.matrix_precision);
   // The walls are particles from the start (frames, counts), and sorted with the material, so
   // that a run restarted from a checkpoint (whose particles replace these) steps as the one it
@@ -72,6 +74,7 @@ void Solver<D>::step() {
   stats_ = StepStats{};
   move_walls();                                         // prescribed wall velocity for this step
   timed(phase_neighbors, [&] { build_neighbors(); });   // 1. neighbour lists at r^n
+  ps_.vector("acceleration") = ps_.velocity();          // u^n, for the step's acceleration
   timed(phase_rheology, [&] { update_rheology(); });    // 2. |gamma|, p+, I, mu, eta from u^n
   timed(phase_viscosity, [&] { predict_velocity(); });  // 3. viscosity and gravity: u*
   timed(phase_advection, [&] {
@@ -81,7 +84,10 @@ void Solver<D>::step() {
   timed(phase_free_surface, [&] { detect_free_surface(); });  // 5. n* and surface flags
   solve_pressure();  // 6. pressure Poisson equation (times its assembly and solve itself)
   count_work();
-  timed(phase_correction, [&] { correct(); });  // 7. u^{n+1}, r^{n+1}
+  timed(phase_correction, [&] {
+    correct();  // 7. u^{n+1}, r^{n+1}
+    record_acceleration();
+  });
   if (s_.shifting > 0.0)
     timed(phase_advection, [&] { shift(); });  // particle shifting: keeps the distribution regular
   time_ += dt_;
@@ -89,7 +95,17 @@ void Solver<D>::step() {
     if (s_.remove_escaped) remove_escaped();
     check_state();
   });
-  dt_ = stable_dt();  // 8. next dt
+  dt_ = step_limit_ = stable_dt();  // 8. next dt
+}
+
+template <int D>
+void Solver<D>::record_acceleration() {
+  auto& a = ps_.vector("acceleration");  // u^n, set at the step's start
+  const auto& u = ps_.velocity();
+  const double inv_dt = 1.0 / dt_;
+  const std::size_t n = ps_.size();
+#pragma omp parallel for schedule(static)
+  for (std::size_t i = 0; i < n; ++i) a[i] = (u[i] - a[i]) * inv_dt;
 }
 
 template <int D>

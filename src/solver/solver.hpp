@@ -73,7 +73,17 @@ class Solver {
   double time() const { return time_; }
   double dt() const { return dt_; }
   void set_time(double t) { time_ = t; }
+  // The step to take next: shorter than the stability limit to land on an output time or to
+  // retry a failed step.
   void set_dt(double dt) { dt_ = dt; }
+  // The stability limit that the last step chose (stable_dt() at its end), which the
+  // number-density term relaxes over; a restart or a release sets it with the clock.
+  double step_limit() const { return step_limit_; }
+  void set_clock(double time, double dt, double step_limit) {
+    time_ = time;
+    dt_ = dt;
+    step_limit_ = step_limit;
+  }
   // Whether the next step's state will be written: a constant-viscosity run computes its
   // diagnostic fields (|gamma|, tau_xy, p+) only then.
   void set_diagnostics_due(bool due) { diagnostics_due_ = due; }
@@ -125,6 +135,7 @@ class Solver {
   bool pin_ungrounded_clusters();
   void solve_ppe();
   void correct();
+  void record_acceleration();  // the "acceleration" field from u^n (kept there) and u^{n+1}
   void move_walls();
   void shift();
   void check_state() const;
@@ -193,7 +204,7 @@ class Solver {
   NeighborList<D> neighbors_;
   WallSites<D> wall_sites_;
   bool walls_changed_ = false;  // since the last neighbour build: sort the particles
-  double time_ = 0.0, dt_ = 0.0;
+  double time_ = 0.0, dt_ = 0.0, step_limit_ = 0.0;
   StepStats stats_;
 
   // Solve workspaces, reused every step.
