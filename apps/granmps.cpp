@@ -8,6 +8,8 @@
 #include "cases/params.hpp"
 #include "commands/bench.hpp"
 #include "commands/converge.hpp"
+#include "commands/piv.hpp"
+#include "commands/regime_outputs.hpp"
 #include "commands/run.hpp"
 #include "commands/sweep.hpp"
 #include "core/exit_codes.hpp"
@@ -44,6 +46,8 @@ struct Cli {
   bool quiet = false, force = false, quick = false, verbose = false;
   SweepOptions sweep_opt;
   ConvergeOptions converge_opt;
+  PivOptions piv_opt;
+  RegimeTableOptions regimes_opt;
   CLI::App* run = nullptr;
   CLI::App* check = nullptr;
   CLI::App* bench = nullptr;
@@ -53,6 +57,8 @@ struct Cli {
   CLI::App* sweep = nullptr;
   CLI::App* converge = nullptr;
   CLI::App* validate = nullptr;
+  CLI::App* piv = nullptr;
+  CLI::App* regimes = nullptr;
 };
 
 void add_run_and_check(CLI::App& app, Cli& c) {
@@ -143,6 +149,36 @@ void add_sweep_and_validate(CLI::App& app, Cli& c) {
                        "coarse resolution (minutes instead of tens of minutes)");
 }
 
+void add_piv(CLI::App& app, Cli& c) {
+  PivOptions& o = c.piv_opt;
+  c.piv = app.add_subcommand(
+      "piv",
+      "compare a run's grid velocity with a PIV field (CSV x, y, u, v): RMS and largest "
+      "differences over the overlap");
+  c.piv->add_option("run", o.run, "run directory (its grid.pvd), or a grid CSV (grid/grid_*.csv)")
+      ->required();
+  c.piv->add_option("--piv", o.piv_file, "PIV CSV: a header x,y,u,v (m, m/s), one vector a row")
+      ->required();
+  auto* time = c.piv->add_option("--time", o.time, "the grid frame nearest this time, s");
+  c.piv->add_option("--frame", o.frame, "the grid frame of this number (default: the last)")
+      ->excludes(time);
+  c.piv->add_flag("--json", o.json, "print the figures as JSON");
+}
+
+void add_regimes(CLI::App& app, Cli& c) {
+  RegimeTableOptions& o = c.regimes_opt;
+  c.regimes = app.add_subcommand(
+      "regimes",
+      "the flow regimes of a run (regimes.csv): each region's stress and speed at "
+      "given times, with the seed's findings checked");
+  c.regimes->add_option("run_dir", o.run_dir, "run directory")->required();
+  c.regimes->add_option("--t-star", o.t_stars, "times t / sqrt(H0/g) (default 1 2)")
+      ->delimiter(',');
+  c.regimes->add_option("--window", o.window, "averaging window in t* (default 0.1)")
+      ->check(CLI::NonNegativeNumber);
+  c.regimes->add_flag("--json", o.json, "print the figures as JSON");
+}
+
 // `granmps run`: a case, or the continuation of a run directory.
 int run_command(const Cli& c) {
   RunOptions opt;
@@ -181,11 +217,16 @@ int dispatch(const Cli& c) {
     if (*c.sweep) return run_sweep(c.sweep_opt);
     if (*c.converge) return run_converge(c.converge_opt);
     if (*c.validate) return run_validation(c.quick);
+    if (*c.piv) return run_piv(c.piv_opt);
+    if (*c.regimes) return print_regime_table(c.regimes_opt);
     if (*c.reference) {
       fmt::print("{}", case_reference_markdown());
       return exit_ok;
     }
   } catch (const CaseError& e) {
+    fmt::print(stderr, "granmps: error: {}\n", e.what());
+    return exit_bad_case;
+  } catch (const PivError& e) {
     fmt::print(stderr, "granmps: error: {}\n", e.what());
     return exit_bad_case;
   } catch (const RunInterrupted& e) {
@@ -210,7 +251,8 @@ int main(int argc, char** argv) {
   CLI::App app{"granmps: dense granular flows with the MPS method and the mu(I) rheology"};
   app.require_subcommand(1);
   app.footer(
-      "Exit codes: 0 success, 1 bad command line, 2 bad case file, 3 numerical failure (last "
+      "Exit codes: 0 success, 1 bad command line, 2 bad case file (or PIV input), 3 numerical "
+      "failure (last "
       "state written), 4 output could not be written, 5 stopped by SIGINT/SIGTERM (checkpoint "
       "written; continue "
       "with run --restart RUN_DIR).");
@@ -218,6 +260,8 @@ int main(int argc, char** argv) {
   add_run_and_check(app, cli);
   add_bench_render_plot(app, cli);
   add_sweep_and_validate(app, cli);
+  add_piv(app, cli);
+  add_regimes(app, cli);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

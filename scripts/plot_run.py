@@ -4,7 +4,8 @@
   plot_run.py RUN_DIR [--reference-dir DIR]
       writes RUN_DIR/plots/: front_height.png (front and height against time, normalised for a
       granular column or a dam break), kinetic_energy.png, and profile_<name>.png for every CSV
-      in RUN_DIR/profiles/.
+      in RUN_DIR/profiles/; with the flow regimes (a mu(I) run), the seed's figure set
+      (plot_regimes.py): regimes_sections_t<t*>.png, regimes_time.png, interface.png.
   plot_run.py --sweep TABLE.csv [--output PNG]
       runout and final height against aspect ratio, with Lube et al.'s scaling laws.
   plot_run.py --converge TABLE.csv [--output PNG]
@@ -37,6 +38,8 @@ except ImportError as missing:
     )
 
 SCRIPT_DIR = Path(__file__).resolve().parent
+sys.path.insert(0, str(SCRIPT_DIR))
+import plot_regimes  # noqa: E402  (beside this script)
 MARTIN_MOYCE_FRONT = "martin_moyce_1952_front.csv"
 MARTIN_MOYCE_HEIGHT = "martin_moyce_1952_height.csv"
 LOBOVSKY_FRONT = "lobovsky2014_front_H600.csv"
@@ -258,7 +261,7 @@ def plot_profile(csv_path, out):
     x = columns[x_name]
     groups = {}
     for name in names[1:]:
-        if name.endswith("_over_L0") or name == "particles":
+        if name.endswith("_over_L0") or name.endswith("_fraction") or name == "particles":
             continue
         if np.isfinite(columns[name]).any():
             groups.setdefault(split_unit(name)[1], []).append(name)
@@ -319,9 +322,12 @@ def plot_run(run_dir, reference_dir):
     profiles = run_dir / "profiles"
     if profiles.is_dir():
         for csv_path in sorted(profiles.glob("*.csv")):
+            if csv_path.stem.startswith("flowing_fit"):
+                continue  # drawn on the sections (plot_regimes)
             out = plots / f"profile_{csv_path.stem}.png"
             if plot_profile(csv_path, out):
                 written.append(out)
+    written += plot_regimes.plot_all(plt, read_csv, run_dir, plots)
     for path in written:
         print(f"plot_run.py: wrote {path}")
 

@@ -17,7 +17,10 @@ for f in runs/tutorial_a5/summary.json runs/tutorial_a5/frames.pvd runs/tutorial
          runs/tutorial_sweep/sweep.csv runs/tutorial_sweep/sweep.png; do
   [ -s "$f" ] || { echo "tutorial: $f is missing" >&2; exit 1; }
 done
-ls runs/tutorial_a5/pictures/speed_*.png >/dev/null
+ls runs/tutorial_a5/pictures/speed_*.png runs/tutorial_a5/pictures/regime_*.png >/dev/null
+for f in regimes_time.png interface.png; do
+  [ -s "runs/tutorial_a5/plots/$f" ] || { echo "tutorial: runs/tutorial_a5/plots/$f is missing" >&2; exit 1; }
+done
 for d in tutorial_channel3d tutorial_cylinder; do
   [ -s "runs/$d/summary.json" ] || { echo "tutorial: runs/$d/summary.json is missing" >&2; exit 1; }
   ls "runs/$d"/pictures/height_top_*.png >/dev/null

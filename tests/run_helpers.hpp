@@ -2,6 +2,7 @@
 // leaves (summary.json, timeseries.csv, the last frame).
 #pragma once
 #include <omp.h>
+#include <sys/wait.h>
 #include <unistd.h>
 
 #include <fmt/format.h>
@@ -55,6 +56,18 @@ inline double gravity_magnitude(const CaseParams& p) {
   return std::sqrt(g2);
 }
 
+// Runs a shell command line; returns its exit status and output (stdout and stderr).
+inline std::pair<int, std::string> shell(const std::string& command) {
+  const std::string line = command + " 2>&1";
+  FILE* p = ::popen(line.c_str(), "r");
+  if (!p) throw std::runtime_error("cannot run " + command);
+  std::string out;
+  char buf[4096];
+  while (const std::size_t n = std::fread(buf, 1, sizeof buf, p)) out.append(buf, n);
+  const int status = ::pclose(p);
+  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, out};
+}
+
 // Mean velocity along x of the material particles of a frame, m/s.
 inline double mean_velocity(const VtuFrame& f) {
   double sum = 0.0;
@@ -93,6 +106,7 @@ struct RunOutput {
   VtuFrame last_frame;
   std::vector<VtuFrame> late_frames;            // the frames at or after frames_from (run_and_load)
   std::map<std::string, std::string> profiles;  // profiles/*.csv by file name
+  Table regimes;                                // regimes.csv, where the run wrote it
   double wall_s = 0.0;
 };
 
@@ -128,6 +142,7 @@ inline RunOutput run_and_load(const CaseParams& params, const std::string& tag, 
   out.last_frame = read_vtu(dir / frames.back().second);
   for (const auto& [t, file] : frames)
     if (t >= frames_from) out.late_frames.push_back(read_vtu(dir / file));
+  if (fs::exists(dir / "regimes.csv")) out.regimes = read_csv(dir / "regimes.csv");
   if (fs::exists(dir / "profiles"))
     for (const auto& e : fs::directory_iterator(dir / "profiles"))
       out.profiles[e.path().filename().string()] = slurp(e.path());

@@ -18,21 +18,9 @@ using namespace granmps::testing;
 
 const fs::path kExe = GRANMPS_EXE;
 
-// Runs a shell command line; returns its exit status and output (stdout and stderr).
-std::pair<int, std::string> shell(const std::string& command) {
-  const std::string line = command + " 2>&1";
-  FILE* p = ::popen(line.c_str(), "r");
-  if (!p) throw std::runtime_error("cannot run " + command);
-  std::string out;
-  char buf[4096];
-  while (const std::size_t n = std::fread(buf, 1, sizeof buf, p)) out.append(buf, n);
-  const int status = ::pclose(p);
-  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, out};
-}
-
 TEST(Commands, EveryCommandHasHelp) {
   for (const char* cmd :
-       {"", "run", "check", "render", "plot", "bench", "sweep", "validate", "reference"}) {
+       {"", "run", "check", "render", "plot", "bench", "sweep", "validate", "reference", "piv"}) {
     const auto [rc, out] = shell(fmt::format("{} {} --help", kExe.string(), cmd));
     EXPECT_EQ(rc, 0) << cmd << ": " << out;
     EXPECT_NE(out.find("Usage"), std::string::npos) << cmd << ": " << out;

@@ -135,10 +135,13 @@ TEST(Checkpoint, RefusesCorruptTruncatedForeignAndMismatchedFiles) {
 // --- Whole runs through the executable ----------------------------------------------------
 
 // A coarse one-sided collapse (20 particles across L0, 0.5 s): long enough to interrupt.
+// The grid's time window spans every step (output.interval = 0.02 s), so that a stop falls inside
+// one and the restart must continue its sums from the checkpoint.
 const std::vector<std::string> kColumn = {
     "run",       (kSourceDir / "cases" / "column_a1.25.toml").string(),
     "--set",     "numerics.spacing=2.5e-3",
     "--set",     "case.end_time=0.5",
+    "--set",     "grid.time_window=0.02",
     "--threads", "1",
     "--quiet"};
 
@@ -190,17 +193,27 @@ nlohmann::json physics_of(const fs::path& summary) {
         "particle_steps_per_second", "material_particle_steps_per_second",
         "wall_seconds_per_simulated_second", "phase_wall_seconds", "walls_time_share_estimate"})
     j.erase(k);
+  if (j.contains("grid")) j["grid"].erase("wall_seconds");
   return j;
 }
 
 void expect_same_run(const fs::path& a, const fs::path& b) {
   EXPECT_EQ(physics_of(a / "summary.json"), physics_of(b / "summary.json"));
   EXPECT_EQ(slurp(a / "timeseries.csv"), slurp(b / "timeseries.csv"));
+  EXPECT_EQ(slurp(a / "regimes.csv"), slurp(b / "regimes.csv"));
   EXPECT_EQ(slurp(a / "frames.pvd"), slurp(b / "frames.pvd"));
   const auto frames = read_pvd(a / "frames.pvd");
   ASSERT_FALSE(frames.empty());
   EXPECT_EQ(slurp(a / frames.back().second), slurp(b / frames.back().second))
       << "last frame " << frames.back().second << " differs";
+  // Every grid frame: the one after the stop averages steps on either side of it.
+  EXPECT_EQ(slurp(a / "grid.pvd"), slurp(b / "grid.pvd"));
+  const auto grids = read_pvd(a / "grid.pvd");
+  ASSERT_FALSE(grids.empty());
+  for (const auto& [t, vti] : grids) {
+    const std::string csv = vti.substr(0, vti.size() - 4) + ".csv";
+    EXPECT_EQ(slurp(a / csv), slurp(b / csv)) << csv << " differs";
+  }
 }
 
 class Reliability : public ::testing::Test {

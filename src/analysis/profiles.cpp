@@ -1,10 +1,12 @@
 #include "analysis/profiles.hpp"
 
 #include <fmt/format.h>
+#include <array>
 #include <cmath>
 #include <map>
 
 #include "analysis/measures.hpp"
+#include "analysis/regimes.hpp"
 #include "io/csv.hpp"
 
 namespace granmps {
@@ -14,6 +16,7 @@ namespace {
 struct BinSum {
   double u = 0.0, v = 0.0, tau = 0.0, p = 0.0, tau_wall = 0.0;
   int n = 0;
+  std::array<int, regime_count> regimes{};  // particles of each regime (quasi-static first)
 };
 
 // Averages over fluid particles with |coordinate(across) - at| < l0 that `in_z` takes (3D: the
@@ -29,6 +32,8 @@ std::map<long, BinSum> bin_along(const ParticleSet<D>& ps, int across, double at
   const auto& tau = ps.scalar("tau_xy");
   const std::vector<double>* wall =
       ps.has("wall_shear_stress") ? &ps.scalar("wall_shear_stress") : nullptr;
+  const std::vector<std::int32_t>* regime =
+      ps.has(regime_field) ? &ps.integer(regime_field) : nullptr;
   for (std::size_t i = 0; i < ps.size(); ++i) {
     if (!is_fluid(kind[i]) || std::abs(x[i][across] - at) >= l0 || !in_z(x[i])) continue;
     BinSum& b = bins[static_cast<long>(std::floor(x[i][along] / l0))];
@@ -37,14 +42,17 @@ std::map<long, BinSum> bin_along(const ParticleSet<D>& ps, int across, double at
     b.tau += tau[i];
     b.p += p[i];
     if (wall) b.tau_wall += (*wall)[i];
+    if (regime && (*regime)[i] > 0) ++b.regimes[static_cast<std::size_t>((*regime)[i] - 1)];
     ++b.n;
   }
   return bins;
 }
 
-// The bins as CSV; with_wall adds the side walls' shear stress (wall_shear_stress).
+// The bins as CSV; with_wall adds the side walls' shear stress (wall_shear_stress), with_regimes
+// each regime's share of the bin's particles.
 void write_bins(const std::map<long, BinSum>& bins, const std::filesystem::path& file,
-                const char* coordinate, double l0, double L0, bool with_wall = false) {
+                const char* coordinate, double l0, double L0, bool with_regimes,
+                bool with_wall = false) {
   std::vector<std::string> columns = {fmt::format("{}_m", coordinate),
                                       fmt::format("{}_over_L0", coordinate),
                                       "u_m_s",
@@ -53,12 +61,16 @@ void write_bins(const std::map<long, BinSum>& bins, const std::filesystem::path&
                                       "p_Pa",
                                       "particles"};
   if (with_wall) columns.insert(columns.end() - 1, "tau_wall_Pa");
+  if (with_regimes)
+    for (int r = 1; r <= regime_count; ++r) columns.push_back(regime_name(r) + "_fraction");
   CsvWriter csv(file, columns);
   for (const auto& [k, b] : bins) {
     const double c = (k + 0.5) * l0;
     std::vector<double> row = {c, c / L0, b.u / b.n, b.v / b.n, b.tau / b.n, b.p / b.n};
     if (with_wall) row.push_back(b.tau_wall / b.n);
     row.push_back(double(b.n));
+    if (with_regimes)
+      for (int r : b.regimes) row.push_back(double(r) / b.n);
     csv.row(row);
   }
 }
@@ -72,6 +84,7 @@ void write_profiles(const ParticleSet<D>& ps, const CaseInfo& info, double time,
   const auto dir = run_dir / "profiles";
   std::filesystem::create_directories(dir);
   const double l0 = info.spacing, W = info.width;
+  const bool regimes = ps.has(regime_field);
   // 3D: the profiles at mid-width (within a spacing of it), and the sections beside the side
   // walls (the particles within a spacing of either) with their shear stress.
   const auto mid_width = [&](const Vec<D>& x) {  // a cylinder's: through its axis
@@ -86,16 +99,17 @@ void write_profiles(const ParticleSet<D>& ps, const CaseInfo& info, double time,
   for (double xs : info.sections_x) {
     const double at = xs / info.L0;
     write_bins(bin_along(ps, 0, xs, 1, l0, mid_width),
-               dir / fmt::format("section_x{:.3g}_t{:.3g}.csv", at, t_star), "y", l0, info.L0);
+               dir / fmt::format("section_x{:.3g}_t{:.3g}.csv", at, t_star), "y", l0, info.L0,
+               regimes);
     if (D == 3 && W > 0.0 && !info.cylinder)
       write_bins(bin_along(ps, 0, xs, 1, l0, beside_walls),
                  dir / fmt::format("wall_section_x{:.3g}_t{:.3g}.csv", at, t_star), "y", l0,
-                 info.L0, ps.has("wall_shear_stress"));
+                 info.L0, regimes, ps.has("wall_shear_stress"));
   }
   for (double yl : info.lines_y)
     write_bins(bin_along(ps, 1, yl, 0, l0, mid_width),
                dir / fmt::format("line_y{:.3g}_t{:.3g}.csv", yl / info.L0, t_star), "x", l0,
-               info.L0);
+               info.L0, regimes);
 }
 
 template <int D>

@@ -13,7 +13,9 @@ namespace granmps {
 // ...) for every line: bin averages over the particles within one spacing of the section or line,
 // in bins one spacing wide. In 3D (with a width) they are taken at mid-width (within a spacing of
 // it), and profiles/wall_section_x<x/L0>_t<t*>.csv adds each section beside the side walls
-// (within a spacing of either) with their shear stress tau_wall_Pa where the walls slip.
+// (within a spacing of either) with their shear stress tau_wall_Pa where the walls slip. Where
+// the particles carry a regime (analysis/regimes.hpp), each bin's share of quasi-static, flowing
+// and free-falling particles follows (quasi_static_fraction, ...).
 template <int D>
 void write_profiles(const ParticleSet<D>& particles, const CaseInfo& info, double time,
                     const std::filesystem::path& run_dir);

@@ -32,6 +32,13 @@ void read_run_info(const CaseParams& p, CaseInfo& info) {
   info.progress_interval = p.number("output.progress_interval");
   info.timeseries_every = static_cast<int>(p.integer("output.timeseries_every"));
   info.write_vtu = p.boolean("output.vtu");
+  // The regimes read I, which only the mu(I) law defines.
+  info.regimes = p.boolean("output.regimes") && p.string("material.rheology") == "mu_i";
+  info.quasi_static_inertial_number = p.number("regimes.quasi_static_inertial_number");
+  info.free_fall_pressure_fraction = p.number("regimes.free_fall_pressure_fraction");
+  info.free_fall_acceleration_tolerance = p.number("regimes.free_fall_acceleration_tolerance");
+  info.regime_averaging_time =
+      p.given("regimes.averaging_time") ? p.number("regimes.averaging_time") : -1.0;
   info.checkpoint_wall_interval = p.number("output.checkpoint_wall_interval");
   info.checkpoint_every = static_cast<long>(p.integer("output.checkpoint_every"));
   info.max_retries = static_cast<int>(p.integer("numerics.max_retries"));

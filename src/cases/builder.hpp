@@ -20,6 +20,11 @@ struct CaseInfo {
   double progress_interval = 2.0;  // wall s
   int timeseries_every = 1;
   bool write_vtu = true;
+  // The flow regimes (output.regimes, for a mu(I) material) and their thresholds (regimes.*).
+  bool regimes = false;
+  double quasi_static_inertial_number = 1e-3, free_fall_pressure_fraction = 0.1,
+         free_fall_acceleration_tolerance = 0.5;
+  double regime_averaging_time = -1.0;     // s; negative: 0.02 sqrt(H/g) (RegimeOutputs)
   double checkpoint_wall_interval = 60.0;  // wall s; 0: off
   long checkpoint_every = 0;               // steps; 0: off
   int max_retries = 4;                     // retries of a failed step, halving dt each time

@@ -55,6 +55,26 @@ std::vector<KeySpec> material_keys() {
   return k;
 }
 
+// [grid]: the fields coarse-grained on a regular grid at each frame (analysis/grid_output.hpp,
+// docs/method.md, Fields on a grid).
+std::vector<KeySpec> grid_keys() {
+  KeySpec write = flag_key("grid.write", false,
+                           "write grid/grid_NNNNN.vti and .csv and grid.pvd at each frame");
+  write.default_value.reset();
+  write.derived = "true for 2D column and incline cases, false otherwise";
+  return {
+      write,
+      positive_key("grid.spacing", "m", std::nullopt, "distance between the grid's nodes", "2 l0"),
+      positive_key("grid.kernel_width", "m", std::nullopt,
+                   "w of the cubic B-spline kernel (support +-2 w); a whole number of particle "
+                   "spacings reproduces a lattice's constant and linear fields exactly, of grid "
+                   "spacings integrates the density to the mass exactly",
+                   "grid.spacing"),
+      number_key("grid.time_window", "s", 0.0, 0.0, unbounded,
+                 "each grid frame averages the steps of this much time before it, as PIV "
+                 "does (mass-weighted); 0: the instant; at most output.interval")};
+}
+
 std::vector<KeySpec> gravity_and_output_keys() {
   std::vector<KeySpec> k;
   k.push_back(list_key("gravity.vector", "m/s^2", {0.0, -9.81}, -unbounded, unbounded,
@@ -67,10 +87,26 @@ std::vector<KeySpec> gravity_and_output_keys() {
   k.push_back(number_key("output.progress_interval", "s", 2.0, 0.0, unbounded,
                          "wall seconds between progress lines"));
   k.push_back(flag_key("output.vtu", true, "write VTU frames"));
+  k.push_back(flag_key("output.regimes", true,
+                       "classify the flow regimes of a mu(I) material: the regime field, "
+                       "regimes.csv, interface/ and the flowing layer's fits (docs/method.md)"));
+  k.push_back(number_key("regimes.quasi_static_inertial_number", "", 1e-3, 0.0, unbounded,
+                         "I below which a particle is quasi-static (GDR MiDi 2004)", true));
+  k.push_back(number_key("regimes.free_fall_pressure_fraction", "", 0.1, 0.0, 1.0,
+                         "free fall: p below this fraction of the overburden rho |g_y| (h - y)",
+                         true));
+  k.push_back(number_key("regimes.free_fall_acceleration_tolerance", "", 0.5, 0.0, 1.0,
+                         "free fall: |a - g| below this fraction of |g|", true));
+  k.push_back(number_key("regimes.averaging_time", "s", std::nullopt, 0.0, unbounded,
+                         "time over which the pressure, I and acceleration that classify the "
+                         "regimes are averaged (exponentially); 0: each step's own",
+                         false, "0.02 sqrt(H/g), H the material's initial height"));
   k.push_back(number_key("output.checkpoint_wall_interval", "s", 60.0, 0.0, unbounded,
                          "wall seconds between checkpoints; 0: none on a timer"));
   k.push_back(integer_key("output.checkpoint_every", 0, 0, 1e9,
                           "steps between checkpoints; 0: none by step count"));
+  const std::vector<KeySpec> grid = grid_keys();
+  k.insert(k.end(), grid.begin(), grid.end());
   return k;
 }
 
@@ -121,6 +157,14 @@ void check_case(const CaseParams& cp) {
   if (type.check) type.check(cp);
   const RheologyLaw& law = rheology_law(cp.string("material.rheology"));
   if (law.check) law.check(cp);
+  // A grid frame's window ends at the frame and must not reach back past the one before.
+  const double interval = cp.given("output.interval") ? cp.number("output.interval")
+                                                      : cp.number("case.end_time") / 50.0;
+  if (cp.number("grid.time_window") > interval)
+    cp.fail("grid.time_window",
+            fmt::format("must not exceed output.interval = {:.6g} s (the frames' windows would "
+                        "overlap)",
+                        interval));
 }
 
 // The case type's defaults of other tables' keys (its validated operators) where the case gives
@@ -148,6 +192,9 @@ std::string table_note(const std::string& table) {
   if (table == "numerics")
     return "Discretisation, time step and linear solvers; `l0` is the particle spacing.";
   if (table == "output") return "What a run writes into its run directory.";
+  if (table == "grid")
+    return "Fields coarse-grained on a regular grid at each frame, as PIV measures them "
+           "(docs/method.md, Fields on a grid); `granmps piv` compares them with a PIV file.";
   return "";
 }
 

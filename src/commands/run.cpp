@@ -8,10 +8,12 @@
 #include <csignal>
 #include <optional>
 
+#include "analysis/grid_output.hpp"
 #include "analysis/measures.hpp"
 #include "analysis/profiles.hpp"
 #include "cases/builder.hpp"
 #include "commands/progress.hpp"
+#include "commands/regime_outputs.hpp"
 #include "commands/run_state.hpp"
 #include "io/atomic_file.hpp"
 #include "io/checkpoint.hpp"
@@ -62,40 +64,6 @@ class StopSignalGuard {
   struct sigaction old_term_ {};
 };
 
-std::vector<std::string> split_lines(const std::string& s) {
-  std::vector<std::string> out;
-  std::size_t begin = 0;
-  while (begin < s.size()) {
-    const std::size_t end = s.find('\n', begin);
-    out.push_back(s.substr(begin, end - begin));
-    if (end == std::string::npos) break;
-    begin = end + 1;
-  }
-  return out;
-}
-
-std::string join_lines(const std::vector<std::string>& v) {
-  std::string s;
-  for (const auto& x : v) s += x + '\n';
-  return s;
-}
-
-// The time series' columns; a 3D run adds the front and the height at mid-width and beside the
-// side walls, a cylinder the spread of its front over the azimuth (FlowMeasures).
-std::vector<std::string> series_columns(bool across_width, bool cylinder) {
-  std::vector<std::string> columns = {"t_s",           "t_star",
-                                      "dt_s",          "ppe_iterations",
-                                      "ppe_residual",  "viscosity_iterations",
-                                      "max_speed_m_s", "kinetic_energy",
-                                      "front_m",       "tip_m",
-                                      "height_m",      "surface_particles"};
-  if (across_width)
-    for (const char* c : {"front_mid_m", "front_wall_m", "height_mid_m", "height_wall_m"})
-      columns.emplace_back(c);
-  if (cylinder) columns.emplace_back("front_spread_m");
-  return columns;
-}
-
 // One run of a case, from its set-up (a fresh start, a settled column, or a checkpoint) through
 // the time loop (steps with their retries, then the outputs due) to the summary. The members are
 // the run's state; their order is the order of the set-up.
@@ -116,7 +84,9 @@ class CaseRun {
                                    : opt.out_dir),
         threads_(omp_get_max_threads()),
         pvd_(dir_ / "frames.pvd"),
-        t_ref_(info_.H0 > 0.0 ? std::sqrt(info_.H0 / info_.gravity) : 1.0) {
+        t_ref_(info_.H0 > 0.0 ? std::sqrt(info_.H0 / info_.gravity) : 1.0),
+        grid_(case_grid_series<D>(params, info_, ps_, density_, bc_.settings.domain.periodic[0],
+                                  dir_)) {
     if (!resume) create_run_directory();
     progress_.say(fmt::format("granmps: {} ({}D, {} particles, l0 = {} m, {} thread{}) -> {}",
                               info_.name, D, ps_.size(), info_.spacing, threads_,
@@ -126,7 +96,12 @@ class CaseRun {
           "the front thickness h_f = {:.4g} m is below the spacing l0 = {:.4g} m: the front is "
           "interpolated between the last bin centre and the tip (docs/method.md, Quantities)",
           info_.front_thickness, info_.spacing));
+    if (grid_)
+      if (const auto w = kernel_width_warning(grid_->spec().kernel_width, info_.spacing);
+          !w.empty())
+        progress_.warn(w);
     st_.next_output = info_.output_interval;
+    if (info_.regimes) RegimeOutputs<D>::register_fields(ps_);
     if (resume)
       continue_from(*resume);
     else if (info_.settle)
@@ -136,6 +111,7 @@ class CaseRun {
     fm_ = measure_flow(ps_, info_, density_);
     if (!resume) {
       solver_.refresh_diagnostics();
+      if (regimes_) regimes_->classify(ps_);
       write_frame();
       record(solver_.dt());
       st_.stop.add(0.0, fm_.kinetic_energy);
@@ -216,12 +192,16 @@ class CaseRun {
     if (resume)
       pvd_.restore(resume->real_block("run/pvd_times"), split_lines(resume->text("run/pvd_files")));
     if (column()) fs::create_directories(dir_ / "surface");
+    if (grid_) grid_->open(resume);
     if (resume)
       series_.emplace(CsvWriter::resume(dir_ / "timeseries.csv",
                                         series_columns(across_width(), info_.cylinder),
                                         static_cast<std::size_t>(st_.series_rows)));
     else
       series_.emplace(dir_ / "timeseries.csv", series_columns(across_width(), info_.cylinder));
+    if (info_.regimes)
+      regimes_.emplace(info_, bc_.settings.gravity, density_, dir_,
+                       resume ? std::optional<std::size_t>(st_.series_rows) : std::nullopt);
   }
 
   bool column() const { return info_.type == "column"; }
@@ -256,7 +236,9 @@ class CaseRun {
     for (int attempt = 0;; ++attempt) {
       solver_.set_dt(dt);
       // The step that lands on an output or profile time (not a retry's shorter one).
-      solver_.set_diagnostics_due(attempt == 0 && lands);
+      // And every step of a grid's time window, which averages the diagnostics too.
+      solver_.set_diagnostics_due((attempt == 0 && lands) ||
+                                  (grid_ && grid_->in_window(t_before + dt, st_.next_output)));
       try {
         solver_.step();
         for (int ph = 0; ph < phase_count; ++ph)
@@ -307,13 +289,21 @@ class CaseRun {
   // What is due after a step of dt: a row of the time series, profiles, a frame, a checkpoint.
   void write_outputs(double dt) {
     const auto output0 = Clock::now();
-    if (static_cast<long>(st_.steps) % info_.timeseries_every == 0) record(dt);
-    if (static_cast<std::size_t>(st_.next_profile) < info_.profile_times.size() &&
-        solver_.time() >= info_.profile_times[static_cast<std::size_t>(st_.next_profile)] - 1e-12) {
+    if (grid_) grid_->after_step(ps_, solver_.time(), dt, st_.next_output);
+    const bool row_due = static_cast<long>(st_.steps) % info_.timeseries_every == 0;
+    const bool profile_due =
+        static_cast<std::size_t>(st_.next_profile) < info_.profile_times.size() &&
+        solver_.time() >= info_.profile_times[static_cast<std::size_t>(st_.next_profile)] - 1e-12;
+    const bool frame_due = solver_.time() >= st_.next_output - 1e-12;
+    if (regimes_) regimes_->advance(ps_, dt);
+    if (regimes_ && (row_due || profile_due || frame_due)) regimes_->classify(ps_);
+    if (row_due) record(dt);
+    if (profile_due) {
       write_profiles(ps_, info_, solver_.time(), dir_);
+      if (regimes_) regimes_->fits(ps_, solver_.time());
       ++st_.next_profile;
     }
-    if (solver_.time() >= st_.next_output - 1e-12) {
+    if (frame_due) {
       write_frame();
       st_.next_output += info_.output_interval;
     }
@@ -329,11 +319,13 @@ class CaseRun {
     if (column())
       write_surface(ps_, info_, solver_.time(),
                     dir_ / fmt::format("surface/h_{:05d}.csv", st_.frame));
+    if (regimes_) regimes_->interface(ps_, solver_.time(), st_.frame);
     if (info_.write_vtu) {
       const std::string name = fmt::format("frames/frame_{:05d}.vtu", st_.frame);
       write_vtu(dir_ / name, ps_, solver_.time());
       pvd_.add(solver_.time(), name);
     }
+    if (grid_) grid_->write_frame(ps_, solver_.time(), st_.frame);
     verbose(fmt::format("frame {} at t = {} s", st_.frame, solver_.time()));
     ++st_.frame;
   }
@@ -351,6 +343,7 @@ class CaseRun {
       row.insert(row.end(), {fm_.front_mid, fm_.front_wall, fm_.height_mid, fm_.height_wall});
     if (info_.cylinder) row.push_back(fm_.front_spread);
     series_->row(row);
+    if (regimes_) regimes_->row(ps_, solver_.time());
     ++st_.series_rows;
   }
 
@@ -367,6 +360,7 @@ class CaseRun {
     c.texts["run/pvd_files"] = join_lines(pvd_.files());
     c.texts["case/file"] = params_.file;
     c.texts["case/resolved"] = params_.to_toml();
+    if (grid_) grid_->store(c);
     write_checkpoint(checkpoint_file(dir_), c, ps_);
     last_checkpoint_ = Clock::now();
     verbose(fmt::format("checkpoint at t = {} s", solver_.time()));
@@ -500,6 +494,7 @@ class CaseRun {
     j["kinetic_energy_unit"] = D == 2 ? "J/m" : "J";
     j["max_speed_m_s"] = fm_.max_speed;
     j["frames"] = st_.frame;
+    if (grid_) grid_->summarize(j);
     if (info_.type == "tank") {
       j["column_width_m"] = info_.L0;
       j["column_height_m"] = info_.H0;
@@ -535,9 +530,12 @@ class CaseRun {
   const int threads_;
   PvdSeries pvd_;
   const double t_ref_;  // the time unit sqrt(H0/g) of t_star, s
+  // grid/ and grid.pvd, where grid.write says so.
+  std::optional<GridSeries<D>> grid_;
   LoopState st_;
   std::size_t fluid_ = 0;
   std::optional<CsvWriter> series_;
+  std::optional<RegimeOutputs<D>> regimes_;  // a mu(I) material's flow regimes
   FlowMeasures fm_;
   Clock::time_point loop0_, last_checkpoint_;
   double startup_seconds_ = 0.0;

@@ -74,4 +74,36 @@ void add_work_summary(const LoopState& st, nlohmann::json& j) {
   j["walls_time_share_estimate"] = loop > 0.0 ? wall_time / loop : 0.0;
 }
 
+std::vector<std::string> split_lines(const std::string& s) {
+  std::vector<std::string> out;
+  std::size_t begin = 0;
+  while (begin < s.size()) {
+    const std::size_t end = s.find('\n', begin);
+    out.push_back(s.substr(begin, end - begin));
+    if (end == std::string::npos) break;
+    begin = end + 1;
+  }
+  return out;
+}
+
+std::string join_lines(const std::vector<std::string>& v) {
+  std::string s;
+  for (const auto& x : v) s += x + '\n';
+  return s;
+}
+
+std::vector<std::string> series_columns(bool across_width, bool cylinder) {
+  std::vector<std::string> columns = {"t_s",           "t_star",
+                                      "dt_s",          "ppe_iterations",
+                                      "ppe_residual",  "viscosity_iterations",
+                                      "max_speed_m_s", "kinetic_energy",
+                                      "front_m",       "tip_m",
+                                      "height_m",      "surface_particles"};
+  if (across_width)
+    for (const char* c : {"front_mid_m", "front_wall_m", "height_mid_m", "height_wall_m"})
+      columns.emplace_back(c);
+  if (cylinder) columns.emplace_back("front_spread_m");
+  return columns;
+}
+
 }  // namespace granmps

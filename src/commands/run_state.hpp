@@ -5,6 +5,7 @@
 #include <array>
 #include <cmath>
 #include <nlohmann/json.hpp>
+#include <string>
 #include <vector>
 
 #include "io/checkpoint.hpp"
@@ -59,5 +60,13 @@ struct LoopState {
 // the neighbour search and the free surface, the PPE share for its assembly and solve, the
 // particle share for the state's backup; the other phases work on the material only).
 void add_work_summary(const LoopState& st, nlohmann::json& summary);
+
+// The lines of a checkpoint's text block (the frames' files), and back.
+std::vector<std::string> split_lines(const std::string& s);
+std::string join_lines(const std::vector<std::string>& v);
+
+// The time series' columns; a 3D run adds the front and the height at mid-width and beside the
+// side walls, a cylinder the spread of its front over the azimuth (FlowMeasures).
+std::vector<std::string> series_columns(bool across_width, bool cylinder);
 
 }  // namespace granmps

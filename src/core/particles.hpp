@@ -101,7 +101,13 @@ class ParticleSet {
     return find(scalars_, name).data;
   }
   std::vector<Vec<D>>& vector(const std::string& name) { return find(vectors_, name).data; }
+  const std::vector<Vec<D>>& vector(const std::string& name) const {
+    return find(vectors_, name).data;
+  }
   std::vector<std::int32_t>& integer(const std::string& name) { return find(ints_, name).data; }
+  const std::vector<std::int32_t>& integer(const std::string& name) const {
+    return find(ints_, name).data;
+  }
   bool has(const std::string& name) const {
     return has_in(scalars_, name) || has_in(vectors_, name) || has_in(ints_, name);
   }

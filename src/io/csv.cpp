@@ -7,6 +7,7 @@
 #include <stdexcept>
 #include <utility>
 
+#include <fmt/compile.h>
 #include <fmt/format.h>
 
 #include "io/atomic_file.hpp"
@@ -73,6 +74,23 @@ void CsvWriter::row(const std::vector<double>& values) {
   line += '\n';
   out_ << line << std::flush;
   check_stream();
+}
+
+void write_csv(const std::filesystem::path& file, const std::vector<std::string>& header,
+               const std::vector<double>& values) {
+  const std::size_t columns = header.size();
+  if (columns == 0 || values.size() % columns != 0)
+    throw std::logic_error(fmt::format("CSV table for {} has {} values for {} columns",
+                                       file.string(), values.size(), columns));
+  std::string text = header_line(file, header);
+  text.reserve(text.size() + 24 * values.size());
+  auto out = std::back_inserter(text);
+  // As CsvWriter::row: {} is the shortest representation that reads back to the same double.
+  for (std::size_t k = 0; k < values.size(); ++k) {
+    out = fmt::format_to(out, FMT_COMPILE("{}"), values[k]);
+    *out++ = (k + 1) % columns == 0 ? '\n' : ',';
+  }
+  write_text_atomically(file, text);
 }
 
 void CsvWriter::check_stream() const {

@@ -25,6 +25,13 @@ CsvTable parse_csv(const std::string& text, const std::string& origin);
 // Reads and parses a CSV file (std::runtime_error naming it when it cannot be read).
 CsvTable read_csv(const std::filesystem::path& file);
 
+// Writes a whole table at once, atomically, in CsvWriter's format: the header, then the values
+// row by row (values.size() a multiple of header.size()). For a table written as a whole (a
+// frame's grid), where CsvWriter's flush per row would cost a system call a row. Throws as
+// CsvWriter does.
+void write_csv(const std::filesystem::path& file, const std::vector<std::string>& header,
+               const std::vector<double>& values);
+
 class CsvWriter {
  public:
   // Creates (truncates) the file and writes the header line. Throws std::runtime_error naming the

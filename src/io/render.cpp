@@ -487,6 +487,7 @@ const std::vector<RenderField>& render_fields() {
       {"mu", "friction coefficient \u03bc", "-", false},
       {"eta", "viscosity \u03b7", "Pa s", true},
       {"phi", "volume fraction \u03c6", "-", false},
+      {"regime", "regime: 1 quasi-static, 2 flowing, 3 free fall", "-", false, 1.0, 3.0},
   };
   return fields;
 }
@@ -500,6 +501,7 @@ const RenderField& render_field(const std::string& name) {
 
 std::optional<ColourRange> robust_range(const VtuFrame& frame, const RenderField& field) {
   const std::vector<double> v = field_values(frame, field);
+  if (field.fixed_hi > field.fixed_lo) return ColourRange{field.fixed_lo, field.fixed_hi};
   const auto& kind = kinds(frame);
   std::vector<double> a;
   for (std::size_t i = 0; i < v.size() && i < kind.size(); ++i) {

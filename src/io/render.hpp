@@ -18,9 +18,12 @@ struct RenderField {
   std::string label;  // for the colour bar
   std::string unit;   // "-" for a dimensionless field
   bool log_scale;     // colour by log10 (viscosities span decades)
+  // A fixed colour range where fixed_hi > fixed_lo (the regimes' codes), else robust_range's.
+  double fixed_lo = 0.0, fixed_hi = 0.0;
 };
 
-// speed, pressure, tau_xy, shear_rate, I, mu, eta, phi.
+// speed, pressure, tau_xy, shear_rate, I, mu, eta, phi, regime (analysis/regimes.hpp: 1
+// quasi-static, 2 flowing, 3 free fall).
 const std::vector<RenderField>& render_fields();
 
 // The field called name; throws std::invalid_argument listing the valid names if there is none.
@@ -32,10 +35,10 @@ struct ColourRange {
   double max;
 };
 
-// The 1st to 99th percentile of the field over the fluid particles, so that a few spikes (MPS
-// pressure) do not wash out the picture; empty if no fluid particle has a value on the colour
-// axis (none at all, or none positive for a log scale). Throws std::runtime_error if the frame
-// lacks the field or the particle kinds.
+// The field's fixed range where it has one; else the 1st to 99th percentile of the field over
+// the fluid particles, so that a few spikes (MPS pressure) do not wash out the picture; empty if
+// no fluid particle has a value on the colour axis (none at all, or none positive for a log
+// scale). Throws std::runtime_error if the frame lacks the field or the particle kinds.
 std::optional<ColourRange> robust_range(const VtuFrame& frame, const RenderField& field);
 
 // What a picture shows. A 2D frame is one whose points all have z = 0 (write_vtu pads them).

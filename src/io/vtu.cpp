@@ -1,40 +1,23 @@
 #include "io/vtu.hpp"
 
-#include <bit>
 #include <cstdint>
-#include <functional>
 #include <ostream>
-#include <type_traits>
 #include <vector>
 
 #include <fmt/format.h>
 
 #include "io/atomic_file.hpp"
+#include "io/vtk_appended.hpp"
 
 namespace granmps {
 
-// The raw appended bytes are the host's memory layout, declared as little endian in the header.
-static_assert(std::endian::native == std::endian::little,
-              "VTU writer assumes a little-endian host");
-
 namespace {
 
+using vtk::AppendedArrays;
+using vtk::padded_to_3;
+using vtk::write_raw;
+
 constexpr std::uint8_t vtk_vertex = 1;  // VTK cell type id
-
-template <typename T>
-void write_raw(std::ostream& out, const std::vector<T>& v) {
-  out.write(reinterpret_cast<const char*>(v.data()),
-            static_cast<std::streamsize>(v.size() * sizeof(T)));
-}
-
-// VTK vectors always have 3 components, so 2D vectors get z = 0.
-template <int D>
-std::vector<double> padded_to_3(const std::vector<Vec<D>>& v) {
-  std::vector<double> out(3 * v.size(), 0.0);
-  for (std::size_t i = 0; i < v.size(); ++i)
-    for (int a = 0; a < D; ++a) out[3 * i + static_cast<std::size_t>(a)] = v[i][a];
-  return out;
-}
 
 // first, first + 1, ..., first + n - 1
 std::vector<std::int64_t> counting(std::size_t n, std::int64_t first) {
@@ -42,56 +25,6 @@ std::vector<std::int64_t> counting(std::size_t n, std::int64_t first) {
   for (std::size_t i = 0; i < n; ++i) v[i] = first + static_cast<std::int64_t>(i);
   return v;
 }
-
-// One appended block: its size is known up front so that every offset can go into the XML
-// header before any data is written, without holding all the blocks in memory at once.
-struct Block {
-  std::uint64_t bytes;
-  std::function<void(std::ostream&)> write;
-};
-
-template <typename T>
-constexpr std::string_view vtk_type() {
-  if constexpr (std::is_same_v<T, double>) {
-    return "Float64";
-  } else if constexpr (std::is_same_v<T, std::int64_t>) {
-    return "Int64";
-  } else if constexpr (std::is_same_v<T, std::int32_t>) {
-    return "Int32";
-  } else {
-    static_assert(std::is_same_v<T, std::uint8_t>, "no VTK type for this element type");
-    return "UInt8";
-  }
-}
-
-class AppendedArrays {
- public:
-  // Returns the DataArray element (one line) and queues its block of tuples x components T.
-  template <typename T>
-  std::string add(std::string_view name, int components, std::size_t tuples,
-                  std::function<void(std::ostream&)> write) {
-    const auto bytes =
-        static_cast<std::uint64_t>(sizeof(T) * tuples) * static_cast<std::uint64_t>(components);
-    std::string xml = fmt::format(R"(<DataArray type="{}" Name="{}" NumberOfComponents="{}" )"
-                                  R"(NumberOfTuples="{}" format="appended" offset="{}"/>)"
-                                  "\n",
-                                  vtk_type<T>(), xml_escape(name), components, tuples, offset_);
-    offset_ += sizeof(std::uint64_t) + bytes;
-    blocks_.push_back(Block{bytes, std::move(write)});
-    return xml;
-  }
-
-  void write(std::ostream& out) const {
-    for (const auto& b : blocks_) {
-      out.write(reinterpret_cast<const char*>(&b.bytes), sizeof b.bytes);
-      b.write(out);
-    }
-  }
-
- private:
-  std::uint64_t offset_ = 0;
-  std::vector<Block> blocks_;
-};
 
 }  // namespace
 
