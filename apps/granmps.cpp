@@ -3,6 +3,8 @@
 #include <omp.h>
 #include <CLI/CLI.hpp>
 #include <cstdio>
+#include <cstdlib>
+#include <string>
 
 #include "cases/builder.hpp"
 #include "cases/params.hpp"
@@ -34,6 +36,18 @@ int check(const std::string& file, const std::vector<std::string>& sets) {
       particles.material, particles.total - particles.material, particles.wall_sites);
   fmt::print("# {}: valid\n", file);
   return exit_ok;
+}
+
+// The number of processes of an MPI launch that started this one (mpirun -np R sets it in each
+// process's environment: Open MPI as OMPI_COMM_WORLD_SIZE, MPICH's Hydra as PMI_SIZE), or 1.
+int launched_ranks() {
+  for (const char* name : {"OMPI_COMM_WORLD_SIZE", "PMI_SIZE"})
+    if (const char* v = std::getenv(name)) {
+      char* end = nullptr;
+      const long n = std::strtol(v, &end, 10);
+      if (end != v && *end == '\0' && n > 1) return static_cast<int>(n);
+    }
+  return 1;
 }
 
 // The command line: the subcommands and the options they fill (some shared between them).
@@ -266,6 +280,15 @@ int main(int argc, char** argv) {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
     return app.exit(e) == 0 ? exit_ok : exit_usage;
+  }
+  // Each rank would run the whole command and write the same files.
+  if (const int ranks = launched_ranks(); ranks > 1) {
+    fmt::print(stderr,
+               "granmps: error: started as one of {} MPI processes (mpirun -np {}); granmps "
+               "runs as one process, and {} copies would write the same run directory: run it "
+               "without mpirun (or with -np 1) and give it threads with --threads N\n",
+               ranks, ranks, ranks);
+    return exit_usage;
   }
   return dispatch(cli);
 }

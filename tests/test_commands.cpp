@@ -19,8 +19,8 @@ using namespace granmps::testing;
 const fs::path kExe = GRANMPS_EXE;
 
 TEST(Commands, EveryCommandHasHelp) {
-  for (const char* cmd :
-       {"", "run", "check", "render", "plot", "bench", "sweep", "validate", "reference", "piv"}) {
+  for (const char* cmd : {"", "run", "check", "render", "plot", "bench", "sweep", "validate",
+                          "reference", "piv", "regimes"}) {
     const auto [rc, out] = shell(fmt::format("{} {} --help", kExe.string(), cmd));
     EXPECT_EQ(rc, 0) << cmd << ": " << out;
     EXPECT_NE(out.find("Usage"), std::string::npos) << cmd << ": " << out;
@@ -30,6 +30,29 @@ TEST(Commands, EveryCommandHasHelp) {
   for (const char* code : {"0 success", "1 bad command line", "2 bad case file",
                            "3 numerical failure", "4 output", "5 stopped by SIGINT/SIGTERM"})
     EXPECT_NE(out.find(code), std::string::npos) << code;
+}
+
+// Under mpirun -np 2 each process would run the whole case into the same run directory: the
+// command refuses before it writes anything (the environment of an Open MPI and an MPICH launch).
+TEST(Commands, RefusesToRunAsSeveralMpiProcesses) {
+  const fs::path dir = fs::temp_directory_path() / fmt::format("granmps_cmd_mpi_{}", ::getpid());
+  fs::remove_all(dir);
+  for (const char* env : {"OMPI_COMM_WORLD_SIZE=2", "PMI_SIZE=2"}) {
+    const auto [rc, out] = shell(fmt::format(
+        "{} {} run {}/cases/hydrostatic.toml --out {} --set numerics.spacing=0.05 --set "
+        "case.end_time=0.01 --quiet",
+        env, kExe.string(), kSourceDir.string(), dir.string()));
+    EXPECT_EQ(rc, 1) << env << ": " << out;
+    EXPECT_NE(out.find("2 MPI processes"), std::string::npos) << out;
+    EXPECT_FALSE(fs::exists(dir)) << env;
+  }
+  // One rank is a plain run.
+  const auto [rc, out] =
+      shell(fmt::format("OMPI_COMM_WORLD_SIZE=1 {} run {}/cases/hydrostatic.toml --out {} --set "
+                        "numerics.spacing=0.05 --set case.end_time=0.01 --quiet",
+                        kExe.string(), kSourceDir.string(), dir.string()));
+  EXPECT_EQ(rc, 0) << out;
+  fs::remove_all(dir);
 }
 
 TEST(Commands, ExistingRunDirectoryNeedsForce) {
