@@ -59,6 +59,16 @@ if(GRANMPS_BUILD_TESTS)
   add_dependencies(granmps_tests granmps)
   gtest_discover_tests(granmps_tests DISCOVERY_TIMEOUT 60
                        PROPERTIES ENVIRONMENT "OMP_NUM_THREADS=1")
+  # The distributed linear solve over MPI processes (issue #26), as `mpirun -np 2` runs it; as
+  # root (CI) Open MPI needs to be told that this is allowed.
+  add_executable(granmps_mpi_tests tests/mpi/distributed_pcg.cpp)
+  target_link_libraries(granmps_mpi_tests PRIVATE granmps_lib ${HYPRE_LIBRARY} MPI::MPI_CXX
+                        granmps_warnings)
+  target_include_directories(granmps_mpi_tests SYSTEM PRIVATE ${HYPRE_INCLUDE_DIR})
+  add_test(NAME Mpi.DistributedPcgMatchesOneProcess
+           COMMAND ${MPIEXEC_EXECUTABLE} --oversubscribe -np 2 $<TARGET_FILE:granmps_mpi_tests>)
+  set_tests_properties(Mpi.DistributedPcgMatchesOneProcess PROPERTIES
+                       ENVIRONMENT "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMP_NUM_THREADS=1")
   # The layer order of docs/architecture.md: includes point down, and the check catches one
   # that does not.
   add_test(NAME Layers.IncludesPointDown COMMAND ${CMAKE_SOURCE_DIR}/scripts/check_layers.sh)

@@ -7,11 +7,9 @@
 
 namespace granmps {
 
-namespace {
-
 // hypre needs MPI; a run on one machine is a single MPI process started without mpirun (an MPI
-// "singleton"). Initialised on first use, finalised at exit.
-void ensure_mpi() {
+// "singleton").
+void ensure_mpi_and_hypre() {
   int initialised = 0;
   MPI_Initialized(&initialised);
   if (initialised) return;
@@ -28,25 +26,27 @@ void ensure_mpi() {
   });
 }
 
-}  // namespace
-
 AmgSolver::AmgSolver() {
-  ensure_mpi();
+  ensure_mpi_and_hypre();
 }
 AmgSolver::~AmgSolver() {
   release();
 }
 
 template <typename T>
-void AmgSolver::setup(const CsrMatrix<T>& A) {
+void AmgSolver::setup(const CsrMatrix<T>& A, RowBlock block) {
   release();
   n_ = static_cast<int>(A.rows());
-  if (n_ == 0) return;
-  HYPRE_IJMatrixCreate(MPI_COMM_SELF, 0, n_ - 1, 0, n_ - 1, &A_);
+  comm_ = block.comm;
+  // One process with nothing to solve skips hypre; a distributed system's every block takes part
+  // in hypre's collective calls, an empty one too.
+  if (n_ == 0 && comm_ == MPI_COMM_SELF) return;
+  const int lo = block.first, hi = block.first + n_ - 1;
+  HYPRE_IJMatrixCreate(comm_, lo, hi, lo, hi, &A_);
   HYPRE_IJMatrixSetObjectType(A_, HYPRE_PARCSR);
   std::vector<int> sizes(static_cast<std::size_t>(n_));
   rows_.resize(static_cast<std::size_t>(n_));
-  std::iota(rows_.begin(), rows_.end(), 0);
+  std::iota(rows_.begin(), rows_.end(), lo);
   for (int r = 0; r < n_; ++r)
     sizes[static_cast<std::size_t>(r)] = A.outerIndexPtr()[r + 1] - A.outerIndexPtr()[r];
   HYPRE_IJMatrixSetRowSizes(A_, sizes.data());
@@ -57,14 +57,14 @@ void AmgSolver::setup(const CsrMatrix<T>& A) {
   HYPRE_IJMatrixAssemble(A_);
   HYPRE_IJMatrixGetObject(A_, reinterpret_cast<void**>(&parA_));
   for (HYPRE_IJVector* v : {&b_, &x_}) {
-    HYPRE_IJVectorCreate(MPI_COMM_SELF, 0, n_ - 1, v);
+    HYPRE_IJVectorCreate(comm_, lo, hi, v);
     HYPRE_IJVectorSetObjectType(*v, HYPRE_PARCSR);
     HYPRE_IJVectorInitialize(*v);
     HYPRE_IJVectorAssemble(*v);
   }
   HYPRE_IJVectorGetObject(b_, reinterpret_cast<void**>(&parb_));
   HYPRE_IJVectorGetObject(x_, reinterpret_cast<void**>(&parx_));
-  HYPRE_ParCSRPCGCreate(MPI_COMM_SELF, &pcg_);
+  HYPRE_ParCSRPCGCreate(comm_, &pcg_);
   HYPRE_PCGSetTwoNorm(pcg_, 1);  // |r| / |b|, the criterion of the Eigen solvers
   HYPRE_BoomerAMGCreate(&amg_);
   HYPRE_BoomerAMGSetMaxIter(amg_, 1);
@@ -80,13 +80,13 @@ void AmgSolver::setup(const CsrMatrix<T>& A) {
   HYPRE_ParCSRPCGSetup(pcg_, parA_, parb_, parx_);
 }
 
-template void AmgSolver::setup<float>(const CsrMatrix<float>&);
-template void AmgSolver::setup<double>(const CsrMatrix<double>&);
+template void AmgSolver::setup<float>(const CsrMatrix<float>&, RowBlock);
+template void AmgSolver::setup<double>(const CsrMatrix<double>&, RowBlock);
 
 SolveStats AmgSolver::solve(const Eigen::VectorXd& b, Eigen::VectorXd& x, double tolerance,
                             int max_iter) {
   SolveStats st;
-  if (n_ == 0) return st;
+  if (!pcg_) return st;  // nothing to solve (setup's empty system on one process)
   HYPRE_IJVectorSetValues(b_, n_, rows_.data(), b.data());
   HYPRE_IJVectorSetValues(x_, n_, rows_.data(), x.data());
   HYPRE_PCGSetTol(pcg_, tolerance);

@@ -4,6 +4,7 @@
 #include <HYPRE.h>
 #include <HYPRE_krylov.h>
 #include <HYPRE_parcsr_ls.h>
+#include <mpi.h>
 
 #include <Eigen/Core>
 #include <vector>
@@ -12,6 +13,19 @@
 #include "linear/csr.hpp"
 
 namespace granmps {
+
+// Initialises MPI (as a singleton when not started by mpirun) and hypre on first use; both are
+// finalised at exit.
+void ensure_mpi_and_hypre();
+
+// The rows of a distributed system that this process holds: rows [first, first + A.rows()) of
+// the global numbering, in which A's column indices are given; comm spans every process that
+// holds a block (each calls setup and solve, a block may be empty). One process: the whole
+// system, on MPI_COMM_SELF.
+struct RowBlock {
+  MPI_Comm comm = MPI_COMM_SELF;
+  int first = 0;
+};
 
 // Conjugate gradients preconditioned by one BoomerAMG V-cycle (HMIS coarsening, extended+i
 // interpolation, symmetric hybrid Gauss-Seidel smoothing: hypre's recommended set for 2D and 3D
@@ -26,17 +40,20 @@ class AmgSolver {
   AmgSolver(const AmgSolver&) = delete;
   AmgSolver& operator=(const AmgSolver&) = delete;
 
-  // Builds the hierarchy for A (the values widened to double: hypre takes double).
+  // Builds the hierarchy for A, this process's rows of the system (the values widened to
+  // double: hypre takes double).
   template <typename T>
-  void setup(const CsrMatrix<T>& A);
-  // Solves A x = b from x to the relative tolerance (|r| / |b|).
+  void setup(const CsrMatrix<T>& A, RowBlock block = {});
+  // Solves A x = b from x to the relative tolerance (|r| / |b| over all the blocks); b and x
+  // hold this process's rows.
   SolveStats solve(const Eigen::VectorXd& b, Eigen::VectorXd& x, double tolerance, int max_iter);
 
  private:
   void release();
 
   int n_ = 0;
-  std::vector<int> rows_;
+  MPI_Comm comm_ = MPI_COMM_SELF;
+  std::vector<int> rows_;  // the global numbers of this process's rows
   HYPRE_IJMatrix A_ = nullptr;
   HYPRE_ParCSRMatrix parA_ = nullptr;
   HYPRE_IJVector b_ = nullptr, x_ = nullptr;
