@@ -22,6 +22,10 @@ pkg_check_modules(CAIRO REQUIRED IMPORTED_TARGET cairo)
 find_package(MPI REQUIRED COMPONENTS CXX)
 find_path(HYPRE_INCLUDE_DIR HYPRE.h PATH_SUFFIXES hypre REQUIRED)
 find_library(HYPRE_LIBRARY HYPRE REQUIRED)
+# Zoltan (Trilinos; Debian's libtrilinos-zoltan-dev): the partitioner of the particles among MPI
+# processes (neighbors/partition.cpp).
+find_path(ZOLTAN_INCLUDE_DIR zoltan.h PATH_SUFFIXES trilinos REQUIRED)
+find_library(ZOLTAN_LIBRARY trilinos_zoltan REQUIRED)
 
 add_library(granmps_warnings INTERFACE)
 target_compile_options(granmps_warnings INTERFACE -Wall -Wextra -Wpedantic -Wshadow
@@ -36,8 +40,8 @@ target_include_directories(granmps_lib PUBLIC ${CMAKE_SOURCE_DIR}/src)
 target_link_libraries(granmps_lib
   PUBLIC OpenMP::OpenMP_CXX Eigen3::Eigen fmt::fmt nlohmann_json::nlohmann_json
          tomlplusplus::tomlplusplus PkgConfig::CAIRO
-  PRIVATE granmps_warnings ${HYPRE_LIBRARY} MPI::MPI_CXX)
-target_include_directories(granmps_lib SYSTEM PRIVATE ${HYPRE_INCLUDE_DIR})
+  PRIVATE granmps_warnings ${HYPRE_LIBRARY} ${ZOLTAN_LIBRARY} MPI::MPI_CXX)
+target_include_directories(granmps_lib SYSTEM PRIVATE ${HYPRE_INCLUDE_DIR} ${ZOLTAN_INCLUDE_DIR})
 target_compile_definitions(granmps_lib PUBLIC GRANMPS_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 # No errno from the math functions (nothing reads it): sqrt then compiles to one instruction
 # without a call path for negative arguments, in every neighbour loop (docs/performance.md).
@@ -61,14 +65,20 @@ if(GRANMPS_BUILD_TESTS)
                        PROPERTIES ENVIRONMENT "OMP_NUM_THREADS=1")
   # The distributed linear solve over MPI processes (issue #26), as `mpirun -np 2` runs it; as
   # root (CI) Open MPI needs to be told that this is allowed.
-  add_executable(granmps_mpi_tests tests/mpi/distributed_pcg.cpp)
-  target_link_libraries(granmps_mpi_tests PRIVATE granmps_lib ${HYPRE_LIBRARY} MPI::MPI_CXX
-                        granmps_warnings)
-  target_include_directories(granmps_mpi_tests SYSTEM PRIVATE ${HYPRE_INCLUDE_DIR})
-  add_test(NAME Mpi.DistributedPcgMatchesOneProcess
-           COMMAND ${MPIEXEC_EXECUTABLE} --oversubscribe -np 2 $<TARGET_FILE:granmps_mpi_tests>)
-  set_tests_properties(Mpi.DistributedPcgMatchesOneProcess PROPERTIES
-                       ENVIRONMENT "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMP_NUM_THREADS=1")
+  foreach(mpi_test distributed_pcg:DistributedPcgMatchesOneProcess
+                   rcb_balance:RcbKeepsTheRanksBalancedThroughTheCollapse)
+    string(REPLACE ":" ";" parts ${mpi_test})
+    list(GET parts 0 program)
+    list(GET parts 1 name)
+    add_executable(granmps_mpi_${program} tests/mpi/${program}.cpp)
+    target_link_libraries(granmps_mpi_${program} PRIVATE granmps_lib ${HYPRE_LIBRARY}
+                          MPI::MPI_CXX granmps_warnings)
+    target_include_directories(granmps_mpi_${program} SYSTEM PRIVATE ${HYPRE_INCLUDE_DIR})
+    add_test(NAME Mpi.${name} COMMAND ${MPIEXEC_EXECUTABLE} --oversubscribe -np 2
+                                      $<TARGET_FILE:granmps_mpi_${program}>)
+    set_tests_properties(Mpi.${name} PROPERTIES ENVIRONMENT
+      "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMP_NUM_THREADS=1")
+  endforeach()
   # The layer order of docs/architecture.md: includes point down, and the check catches one
   # that does not.
   add_test(NAME Layers.IncludesPointDown COMMAND ${CMAKE_SOURCE_DIR}/scripts/check_layers.sh)

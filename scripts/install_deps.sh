@@ -5,7 +5,7 @@
 set -euo pipefail
 packages=(build-essential cmake ninja-build pkg-config libeigen3-dev libtomlplusplus-dev
           libcli11-dev libfmt-dev nlohmann-json3-dev libcairo2-dev libgtest-dev
-          libbenchmark-dev libhypre-dev python3-matplotlib python3-numpy
+          libbenchmark-dev libhypre-dev openmpi-bin libtrilinos-zoltan-dev python3-matplotlib python3-numpy
           clang libclang-rt-14-dev)
 [ "${1:-}" = "--with-movie" ] && packages+=(ffmpeg)
 missing=()

@@ -1,0 +1,22 @@
+// The split of the particles among MPI processes by space (issue #26: domain decomposition):
+// recursive coordinate bisection by Zoltan (Boman et al., the Zoltan library of Sandia's
+// Trilinos; Debian's libtrilinos-zoltan-dev), the partitioner that particle codes use for this.
+#pragma once
+#include <mpi.h>
+
+#include <vector>
+
+#include "core/vec.hpp"
+
+namespace granmps {
+
+// Each process passes the positions (and weights, the cost of each particle) of the particles it
+// holds; returns for each the process that should hold it, so that every process gets an equal
+// share of the summed weight in a box of space (cuts normal to the axes, recursively). Collective
+// over comm; the same input on the same number of processes gives the same owners. Throws
+// std::runtime_error with Zoltan's message when it fails.
+template <int D>
+std::vector<int> rcb_owners(const std::vector<Vec<D>>& positions,
+                            const std::vector<double>& weights, MPI_Comm comm);
+
+}  // namespace granmps
