@@ -66,7 +66,8 @@ if(GRANMPS_BUILD_TESTS)
   # The distributed linear solve over MPI processes (issue #26), as `mpirun -np 2` runs it; as
   # root (CI) Open MPI needs to be told that this is allowed.
   foreach(mpi_test distributed_pcg:DistributedPcgMatchesOneProcess
-                   rcb_balance:RcbKeepsTheRanksBalancedThroughTheCollapse)
+                   rcb_balance:RcbKeepsTheRanksBalancedThroughTheCollapse
+                   migrate:MigrationMovesEveryParticleWithItsFields)
     string(REPLACE ":" ";" parts ${mpi_test})
     list(GET parts 0 program)
     list(GET parts 1 name)
