@@ -67,7 +67,8 @@ if(GRANMPS_BUILD_TESTS)
   # root (CI) Open MPI needs to be told that this is allowed.
   foreach(mpi_test distributed_pcg:DistributedPcgMatchesOneProcess
                    rcb_balance:RcbKeepsTheRanksBalancedThroughTheCollapse
-                   migrate:MigrationMovesEveryParticleWithItsFields)
+                   migrate:MigrationMovesEveryParticleWithItsFields
+                   halo:HaloHoldsEveryNeighbourOfTheOwnParticles)
     string(REPLACE ":" ";" parts ${mpi_test})
     list(GET parts 0 program)
     list(GET parts 1 name)

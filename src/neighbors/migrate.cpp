@@ -1,8 +1,11 @@
 #include "neighbors/migrate.hpp"
 
+#include <algorithm>
 #include <cstdint>
+#include <limits>
 #include <numeric>
 #include <stdexcept>
+#include <utility>
 
 namespace granmps {
 
@@ -15,16 +18,15 @@ std::vector<int> offsets_of(const std::vector<int>& counts) {
   return off;
 }
 
-}  // namespace
-
+// Sends particle sends[k].first to process sends[k].second (sorted by process, then particle;
+// a particle may go to several) with all its fields; this process then holds, after its own
+// particles where keep_own (or instead of them), the ones received from process 0, 1, ... in
+// turn, each sender's in its order. Collective over comm.
 template <int D>
-void migrate(ParticleSet<D>& ps, const std::vector<int>& owners, MPI_Comm comm) {
+void exchange(ParticleSet<D>& ps, const std::vector<std::pair<std::size_t, int>>& sends,
+              bool keep_own, MPI_Comm comm) {
   int size = 1;
   MPI_Comm_size(comm, &size);
-  const std::size_t n = ps.size();
-  if (owners.size() != n) throw std::invalid_argument("migrate: one owner per particle");
-  for (int o : owners)
-    if (o < 0 || o >= size) throw std::invalid_argument("migrate: owner outside the processes");
   // A particle's record: its scalars and vector components (doubles), and its integers.
   const int reals = static_cast<int>(ps.scalars().size() + D * ps.vectors().size()),
             ints = static_cast<int>(ps.ints().size());
@@ -32,18 +34,14 @@ void migrate(ParticleSet<D>& ps, const std::vector<int>& owners, MPI_Comm comm) 
   MPI_Allreduce(shape, lo, 2, MPI_INT, MPI_MIN, comm);
   MPI_Allreduce(shape, hi, 2, MPI_INT, MPI_MAX, comm);
   if (lo[0] != hi[0] || lo[1] != hi[1])
-    throw std::runtime_error("migrate: the processes' particles have different fields");
+    throw std::runtime_error("exchange: the processes' particles have different fields");
 
-  // This process's particles in the order of their owners (stable), packed record by record.
   std::vector<int> send_count(static_cast<std::size_t>(size), 0);
-  for (int o : owners) ++send_count[static_cast<std::size_t>(o)];
-  std::vector<int> next = offsets_of(send_count);
-  std::vector<std::size_t> order(n);
-  for (std::size_t i = 0; i < n; ++i) order[static_cast<std::size_t>(next[owners[i]]++)] = i;
-  std::vector<double> send_reals(n * static_cast<std::size_t>(reals));
-  std::vector<std::int32_t> send_ints(n * static_cast<std::size_t>(ints));
-  for (std::size_t k = 0; k < n; ++k) {
-    const std::size_t i = order[k];
+  for (const auto& [i, to] : sends) ++send_count[static_cast<std::size_t>(to)];
+  std::vector<double> send_reals(sends.size() * static_cast<std::size_t>(reals));
+  std::vector<std::int32_t> send_ints(sends.size() * static_cast<std::size_t>(ints));
+  for (std::size_t k = 0; k < sends.size(); ++k) {
+    const std::size_t i = sends[k].first;
     double* r = send_reals.data() + k * static_cast<std::size_t>(reals);
     for (const auto& f : ps.scalars()) *r++ = f.data[i];
     for (const auto& f : ps.vectors())
@@ -75,18 +73,79 @@ void migrate(ParticleSet<D>& ps, const std::vector<int>& owners, MPI_Comm comm) 
                   rc.data(), ro.data(), MPI_INT32_T, comm);
   }
 
-  ps.resize(m);
+  const std::size_t first = keep_own ? ps.size() : 0;
+  ps.resize(first + m);
   for (std::size_t k = 0; k < m; ++k) {
     const double* r = receive_reals.data() + k * static_cast<std::size_t>(reals);
-    for (auto& f : ps.scalars()) f.data[k] = *r++;
+    for (auto& f : ps.scalars()) f.data[first + k] = *r++;
     for (auto& f : ps.vectors())
-      for (int a = 0; a < D; ++a) f.data[k][a] = *r++;
+      for (int a = 0; a < D; ++a) f.data[first + k][a] = *r++;
     const std::int32_t* q = receive_ints.data() + k * static_cast<std::size_t>(ints);
-    for (auto& f : ps.ints()) f.data[k] = *q++;
+    for (auto& f : ps.ints()) f.data[first + k] = *q++;
   }
+}
+
+}  // namespace
+
+template <int D>
+void migrate(ParticleSet<D>& ps, const std::vector<int>& owners, MPI_Comm comm) {
+  int size = 1;
+  MPI_Comm_size(comm, &size);
+  if (owners.size() != ps.size()) throw std::invalid_argument("migrate: one owner per particle");
+  std::vector<std::pair<std::size_t, int>> sends;
+  sends.reserve(owners.size());
+  for (std::size_t i = 0; i < owners.size(); ++i) {
+    if (owners[i] < 0 || owners[i] >= size)
+      throw std::invalid_argument("migrate: owner outside the processes");
+    sends.emplace_back(i, owners[i]);
+  }
+  std::stable_sort(sends.begin(), sends.end(),
+                   [](const auto& a, const auto& b) { return a.second < b.second; });
+  exchange(ps, sends, false, comm);
+}
+
+template <int D>
+std::size_t add_halo(ParticleSet<D>& ps, double radius, MPI_Comm comm) {
+  int rank = 0, size = 1;
+  MPI_Comm_rank(comm, &rank);
+  MPI_Comm_size(comm, &size);
+  const std::size_t own = ps.size();
+  // Every process's bounding box of its own particles (empty: lo > hi), grown by the radius.
+  std::vector<double> box(2 * D, 0.0);
+  for (int a = 0; a < D; ++a) {
+    box[a] = std::numeric_limits<double>::infinity();
+    box[D + a] = -std::numeric_limits<double>::infinity();
+  }
+  for (const Vec<D>& x : ps.position())
+    for (int a = 0; a < D; ++a) {
+      box[a] = std::min(box[a], x[a]);
+      box[D + a] = std::max(box[D + a], x[a]);
+    }
+  std::vector<double> boxes(static_cast<std::size_t>(2 * D * size));
+  MPI_Allgather(box.data(), 2 * D, MPI_DOUBLE, boxes.data(), 2 * D, MPI_DOUBLE, comm);
+  // A particle within the radius of another process's particle lies within the radius of that
+  // process's box: it goes there (a superset of the halo, the box test being cheap).
+  std::vector<std::pair<std::size_t, int>> sends;
+  for (int q = 0; q < size; ++q) {
+    if (q == rank) continue;
+    const double* b = boxes.data() + static_cast<std::size_t>(2 * D * q);
+    for (std::size_t i = 0; i < own; ++i) {
+      double d2 = 0.0;
+      for (int a = 0; a < D; ++a) {
+        const double x = ps.position()[i][a];
+        const double out = std::max({b[a] - x, x - b[D + a], 0.0});
+        d2 += out * out;
+      }
+      if (d2 <= radius * radius) sends.emplace_back(i, q);
+    }
+  }
+  exchange(ps, sends, true, comm);
+  return own;
 }
 
 template void migrate<2>(ParticleSet<2>&, const std::vector<int>&, MPI_Comm);
 template void migrate<3>(ParticleSet<3>&, const std::vector<int>&, MPI_Comm);
+template std::size_t add_halo<2>(ParticleSet<2>&, double, MPI_Comm);
+template std::size_t add_halo<3>(ParticleSet<3>&, double, MPI_Comm);
 
 }  // namespace granmps

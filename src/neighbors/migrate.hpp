@@ -1,5 +1,6 @@
 // The move of particles between MPI processes (issue #26, domain decomposition): after a new
-// split (partition.hpp) each particle, with every registered field, goes to its owner.
+// split (partition.hpp) each particle, with every registered field, goes to its owner; and the
+// halo, the copies of the particles near a process's own that its neighbour search reads.
 #pragma once
 #include <mpi.h>
 
@@ -17,5 +18,11 @@ namespace granmps {
 // outside comm, std::runtime_error when the processes' fields differ.
 template <int D>
 void migrate(ParticleSet<D>& particles, const std::vector<int>& owners, MPI_Comm comm);
+
+// Appends to this process's particles copies of the other processes' particles that lie within
+// radius of its own (the halo a neighbour search of that radius reads), with all their fields,
+// in the order of migrate. Returns the number of own particles, which stay first. Collective.
+template <int D>
+std::size_t add_halo(ParticleSet<D>& particles, double radius, MPI_Comm comm);
 
 }  // namespace granmps
