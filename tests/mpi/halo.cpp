@@ -15,7 +15,7 @@
 
 #include "cases/builder.hpp"
 #include "cases/params.hpp"
-#include "linear/amg.hpp"
+#include "mpi_helpers.hpp"
 #include "neighbors/migrate.hpp"
 #include "neighbors/partition.hpp"
 #include "solver/solver.hpp"
@@ -36,13 +36,9 @@ std::vector<int> neighbour_counts(const std::vector<Vec<2>>& x, std::size_t own,
 }  // namespace
 
 int main() {
-  ensure_mpi_and_hypre();
-  int rank = 0, size = 1;
-  MPI_Comm_rank(MPI_COMM_WORLD, &rank);
-  MPI_Comm_size(MPI_COMM_WORLD, &size);
-  const std::filesystem::path source = GRANMPS_SOURCE_DIR;
-  const CaseParams p =
-      parse_case((source / "cases" / "column_a1.25.toml").string(), {"numerics.spacing=2.5e-3"});
+  const mpi_testing::World world = mpi_testing::start();
+  const int rank = world.rank;
+  const CaseParams p = mpi_testing::shipped_case("column_a1.25.toml", {"numerics.spacing=2.5e-3"});
   ParticleSet<2> ps;
   BuiltCase<2> bc = build_case<2>(p, ps);
   const double radius = 3.3 * bc.info.spacing;
@@ -66,13 +62,7 @@ int main() {
   // Gather (id, count) of the own particles on process 0 and compare.
   std::vector<int> mine;
   for (std::size_t i = 0; i < own; ++i) mine.insert(mine.end(), {ps.integer("id")[i], c[i]});
-  const int n = static_cast<int>(mine.size());
-  std::vector<int> counts(static_cast<std::size_t>(size)), offsets(counts.size(), 0);
-  MPI_Gather(&n, 1, MPI_INT, counts.data(), 1, MPI_INT, 0, MPI_COMM_WORLD);
-  for (std::size_t r = 1; r < counts.size(); ++r) offsets[r] = offsets[r - 1] + counts[r - 1];
-  std::vector<int> all(rank == 0 ? static_cast<std::size_t>(offsets.back() + counts.back()) : 0);
-  MPI_Gatherv(mine.data(), n, MPI_INT, all.data(), counts.data(), offsets.data(), MPI_INT, 0,
-              MPI_COMM_WORLD);
+  const std::vector<int> all = mpi_testing::gather_on_first(mine, world);
   int failures = 0;
   if (rank == 0) {
     std::size_t wrong = 0, seen = 0;
@@ -85,11 +75,6 @@ int main() {
       std::printf("FAILED: the halo misses neighbours (or particles were lost)\n");
       ++failures;
     }
-    if (size < 2) {
-      std::printf("FAILED: run with mpirun -np 2 or more\n");
-      ++failures;
-    }
   }
-  MPI_Bcast(&failures, 1, MPI_INT, 0, MPI_COMM_WORLD);
-  return failures == 0 ? 0 : 1;
+  return mpi_testing::exit_status(failures, world);
 }

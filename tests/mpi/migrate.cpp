@@ -15,7 +15,7 @@
 
 #include "cases/builder.hpp"
 #include "cases/params.hpp"
-#include "linear/amg.hpp"
+#include "mpi_helpers.hpp"
 #include "neighbors/migrate.hpp"
 #include "neighbors/partition.hpp"
 
@@ -33,14 +33,8 @@ void expect(bool ok, int rank, const char* what) {
 }
 
 // The ids of every process's particles, gathered on process 0 and sorted.
-std::vector<int> all_ids(ParticleSet<2>& ps, MPI_Comm comm, int size) {
-  const auto& id = ps.integer("id");
-  const int n = static_cast<int>(id.size());
-  std::vector<int> counts(static_cast<std::size_t>(size)), offsets(counts.size(), 0);
-  MPI_Gather(&n, 1, MPI_INT, counts.data(), 1, MPI_INT, 0, comm);
-  for (std::size_t r = 1; r < counts.size(); ++r) offsets[r] = offsets[r - 1] + counts[r - 1];
-  std::vector<int> ids(static_cast<std::size_t>(offsets.back() + counts.back()));
-  MPI_Gatherv(id.data(), n, MPI_INT, ids.data(), counts.data(), offsets.data(), MPI_INT, 0, comm);
+std::vector<int> all_ids(ParticleSet<2>& ps, const mpi_testing::World& world) {
+  std::vector<int> ids = mpi_testing::gather_on_first(ps.integer("id"), world);
   std::sort(ids.begin(), ids.end());
   return ids;
 }
@@ -48,13 +42,9 @@ std::vector<int> all_ids(ParticleSet<2>& ps, MPI_Comm comm, int size) {
 }  // namespace
 
 int main() {
-  ensure_mpi_and_hypre();
-  int rank = 0, size = 1;
-  MPI_Comm_rank(MPI_COMM_WORLD, &rank);
-  MPI_Comm_size(MPI_COMM_WORLD, &size);
-  const std::filesystem::path source = GRANMPS_SOURCE_DIR;
-  const CaseParams p =
-      parse_case((source / "cases" / "column_a1.25.toml").string(), {"numerics.spacing=2.5e-3"});
+  const mpi_testing::World world = mpi_testing::start();
+  const int rank = world.rank;
+  const CaseParams p = mpi_testing::shipped_case("column_a1.25.toml", {"numerics.spacing=2.5e-3"});
   ParticleSet<2> ps;
   BuiltCase<2> bc = build_case<2>(p, ps);
   ps.add_scalar("check");
@@ -80,7 +70,7 @@ int main() {
       break;
     }
   }
-  std::vector<int> ids = all_ids(ps, MPI_COMM_WORLD, size);
+  std::vector<int> ids = all_ids(ps, world);
   std::vector<int> expected(static_cast<std::size_t>(total));
   std::iota(expected.begin(), expected.end(), 0);
   if (rank == 0) expect(ids == expected, rank, "particles were lost or doubled");
@@ -88,10 +78,7 @@ int main() {
   migrate(ps, std::vector<int>(ps.size(), 0), MPI_COMM_WORLD);  // everything back to process 0
   expect(rank == 0 ? ps.size() == static_cast<std::size_t>(total) : ps.size() == 0, rank,
          "the way back did not gather every particle on process 0");
-  ids = all_ids(ps, MPI_COMM_WORLD, size);
+  ids = all_ids(ps, world);
   if (rank == 0) expect(ids == expected, rank, "the way back lost or doubled particles");
-  if (rank == 0 && size < 2) expect(false, rank, "run with mpirun -np 2 or more");
-  int all = 0;
-  MPI_Allreduce(&failures, &all, 1, MPI_INT, MPI_SUM, MPI_COMM_WORLD);
-  return all == 0 ? 0 : 1;
+  return mpi_testing::exit_status(failures, world);
 }

@@ -16,20 +16,17 @@
 
 #include "cases/builder.hpp"
 #include "cases/params.hpp"
-#include "linear/amg.hpp"
+#include "mpi_helpers.hpp"
 #include "neighbors/partition.hpp"
 #include "solver/solver.hpp"
 
 using namespace granmps;
 
 int main() {
-  ensure_mpi_and_hypre();
-  int rank = 0, size = 1;
-  MPI_Comm_rank(MPI_COMM_WORLD, &rank);
-  MPI_Comm_size(MPI_COMM_WORLD, &size);
-  const std::filesystem::path source = GRANMPS_SOURCE_DIR;
-  const CaseParams p = parse_case((source / "cases" / "column_a5.toml").string(),
-                                  {"numerics.spacing=5e-3", "case.end_time=2.0"});
+  const mpi_testing::World world = mpi_testing::start();
+  const int rank = world.rank, size = world.size;
+  const CaseParams p =
+      mpi_testing::shipped_case("column_a5.toml", {"numerics.spacing=5e-3", "case.end_time=2.0"});
   ParticleSet<2> ps;
   BuiltCase<2> bc = build_case<2>(p, ps);
   const double t_ref = std::sqrt(bc.info.H0 / bc.info.gravity);
@@ -65,10 +62,5 @@ int main() {
       ++failures;
     }
   }
-  if (rank == 0 && size < 2) {
-    std::printf("FAILED: run with mpirun -np 2 or more\n");
-    ++failures;
-  }
-  MPI_Bcast(&failures, 1, MPI_INT, 0, MPI_COMM_WORLD);
-  return failures == 0 ? 0 : 1;
+  return mpi_testing::exit_status(failures, world);
 }
