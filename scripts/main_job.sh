@@ -11,5 +11,8 @@ run=runs/column_a1.25
 ./build/release/granmps render "$run" --field speed
 ./build/release/granmps render "$run" --field pressure
 ./build/release/granmps render "$run" --field tau_xy
+./build/release/granmps render "$run" --field regime
 ./build/release/granmps plot "$run"
-echo "granmps: results in $run (summary.json, timeseries.csv, frames.pvd, pictures/, plots/)"
+./build/release/granmps regimes "$run" --t-star 1,2,3
+echo "granmps: results in $run (summary.json, timeseries.csv, regimes.csv, frames.pvd, grid.pvd,"
+echo "  pictures/, plots/)"

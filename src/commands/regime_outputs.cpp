@@ -163,11 +163,21 @@ int print_regime_table(const RegimeTableOptions& o) {
                  top = mean_of("free_fall_abs_tau_xy_mean_Pa");
     entry["free_fall_over_core_abs_tau"] = top / core;
     entry["core_over_flowing_abs_tau"] = core / flowing;
-    if (!o.json)
+    // A handful of falling grains (a saltating front, a splash) is not the seed's free-falling
+    // top, which is a region of the material: below 1% of the grains it is not one.
+    const double falling = mean_of("free_fall_particles"),
+                 grains =
+                     falling + mean_of("quasi_static_particles") + mean_of("flowing_particles");
+    entry["free_fall_share_of_grains"] = falling / grains;
+    if (!o.json) {
       fmt::print(
           "  free-falling top |tau_xy| / core's = {:.3f} (the seed: very small); core's / "
           "flowing layer's = {:.2f} (the seed: larger than 1)\n",
           top / core, core / flowing);
+      if (falling < 0.01 * grains)
+        fmt::print("  (free fall: {:.0f} grains, {:.2f}% of the material: no free-falling top)\n",
+                   falling, 100.0 * falling / grains);
+    }
     out.push_back(entry);
   }
   if (o.json) fmt::print("{}\n", out.dump(2));
