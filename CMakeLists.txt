@@ -8,6 +8,7 @@ set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 
 option(GRANMPS_WERROR "Treat warnings as errors" OFF)
 option(GRANMPS_BUILD_TESTS "Build the test suite" ON)
+option(GRANMPS_PYTHON "Build the Python module (pybind11) into <build dir>/python" ON)
 
 find_package(OpenMP REQUIRED COMPONENTS CXX)
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
@@ -50,6 +51,44 @@ target_compile_options(granmps_lib PUBLIC -fno-math-errno)
 add_executable(granmps apps/granmps.cpp)
 target_link_libraries(granmps PRIVATE granmps_lib CLI11::CLI11 granmps_warnings)
 
+# The Python module (issue #27, docs/python.md): the package granmps in <build dir>/python, its
+# Python files copied from python/granmps and its C++ core granmps/_core (python/module.cpp)
+# linked with the same library as the command. Debian's interpreter, whose numpy, matplotlib and
+# pytest the set-up installs; the extension also loads in any other CPython 3.11.
+if(GRANMPS_PYTHON)
+  if(NOT DEFINED Python_EXECUTABLE AND EXISTS /usr/bin/python3)
+    set(Python_EXECUTABLE /usr/bin/python3)
+  endif()
+  set(PYBIND11_FINDPYTHON ON)
+  find_package(Python COMPONENTS Interpreter Development.Module REQUIRED)
+  find_package(pybind11 CONFIG REQUIRED)
+  # The library goes into a shared object too. Without semantic interposition the compiler
+  # inlines and calls within the library as it does for the executable (Debian builds PIE).
+  set_target_properties(granmps_lib PROPERTIES POSITION_INDEPENDENT_CODE ON)
+  target_compile_options(granmps_lib PUBLIC -fno-semantic-interposition)
+  set(GRANMPS_PYTHON_DIR ${CMAKE_BINARY_DIR}/python)
+  pybind11_add_module(granmps_python MODULE NO_EXTRAS python/module.cpp)
+  set_target_properties(granmps_python PROPERTIES OUTPUT_NAME _core
+                        LIBRARY_OUTPUT_DIRECTORY ${GRANMPS_PYTHON_DIR}/granmps)
+  target_link_libraries(granmps_python PRIVATE granmps_lib granmps_warnings)
+  target_compile_definitions(granmps_python PRIVATE GRANMPS_VERSION="${PROJECT_VERSION}")
+  file(GLOB GRANMPS_PY_FILES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/python/granmps/*.py)
+  set(GRANMPS_PY_COPIES)
+  foreach(py ${GRANMPS_PY_FILES})
+    get_filename_component(name ${py} NAME)
+    add_custom_command(OUTPUT ${GRANMPS_PYTHON_DIR}/granmps/${name}
+                       COMMAND ${CMAKE_COMMAND} -E copy_if_different ${py}
+                               ${GRANMPS_PYTHON_DIR}/granmps/${name}
+                       DEPENDS ${py})
+    list(APPEND GRANMPS_PY_COPIES ${GRANMPS_PYTHON_DIR}/granmps/${name})
+  endforeach()
+  add_custom_target(granmps_python_files ALL DEPENDS ${GRANMPS_PY_COPIES})
+  # The command of this build: granmps.sweep starts it, as `granmps sweep` starts runs.
+  file(GENERATE OUTPUT ${GRANMPS_PYTHON_DIR}/granmps/executable.txt
+       CONTENT "$<TARGET_FILE:granmps>\n")
+  add_dependencies(granmps_python granmps_python_files granmps)
+endif()
+
 if(GRANMPS_BUILD_TESTS)
   enable_testing()
   find_package(GTest REQUIRED)
@@ -81,6 +120,18 @@ if(GRANMPS_BUILD_TESTS)
     set_tests_properties(Mpi.${name} PROPERTIES ENVIRONMENT
       "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMP_NUM_THREADS=1")
   endforeach()
+  # The Python module's tests (tests/python, pytest), one ctest entry per file.
+  if(GRANMPS_PYTHON)
+    file(GLOB GRANMPS_PY_TESTS CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/tests/python/test_*.py)
+    foreach(py_test ${GRANMPS_PY_TESTS})
+      get_filename_component(name ${py_test} NAME_WE)
+      add_test(NAME Python.${name} COMMAND ${Python_EXECUTABLE} -m pytest -q -p no:cacheprovider
+                                           ${py_test}
+               WORKING_DIRECTORY ${CMAKE_BINARY_DIR})
+      set_tests_properties(Python.${name} PROPERTIES ENVIRONMENT
+        "PYTHONPATH=${GRANMPS_PYTHON_DIR};GRANMPS_EXE=$<TARGET_FILE:granmps>;GRANMPS_SOURCE_DIR=${CMAKE_SOURCE_DIR};OMP_NUM_THREADS=1")
+    endforeach()
+  endif()
   # The layer order of docs/architecture.md: includes point down, and the check catches one
   # that does not.
   add_test(NAME Layers.IncludesPointDown COMMAND ${CMAKE_SOURCE_DIR}/scripts/check_layers.sh)

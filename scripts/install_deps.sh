@@ -6,6 +6,7 @@ set -euo pipefail
 packages=(build-essential cmake ninja-build pkg-config libeigen3-dev libtomlplusplus-dev
           libcli11-dev libfmt-dev nlohmann-json3-dev libcairo2-dev libgtest-dev
           libbenchmark-dev libhypre-dev openmpi-bin libtrilinos-zoltan-dev python3-matplotlib python3-numpy
+          python3-dev pybind11-dev python3-pytest python3-pandas
           clang libclang-rt-14-dev)
 [ "${1:-}" = "--with-movie" ] && packages+=(ffmpeg)
 missing=()

@@ -6,6 +6,7 @@ cd "$(dirname "$0")/.."
 scripts/install_deps.sh --with-movie
 cmake --preset release >/dev/null
 cmake --build --preset release -j2
+scripts/install_python_path.sh build/release  # plain `python3 -c "import granmps"` (docs/python.md)
 run=runs/column_a1.25
 ./build/release/granmps run cases/column_a1.25.toml --out "$run" --force
 ./build/release/granmps render "$run" --field speed

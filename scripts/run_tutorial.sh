@@ -21,6 +21,10 @@ ls runs/tutorial_a5/pictures/speed_*.png runs/tutorial_a5/pictures/regime_*.png 
 for f in regimes_time.png interface.png; do
   [ -s "runs/tutorial_a5/plots/$f" ] || { echo "tutorial: runs/tutorial_a5/plots/$f is missing" >&2; exit 1; }
 done
+for f in sections_u.png sections_tau.png lines_tau.png surface.png; do
+  [ -s "runs/tutorial_a5/python_figures/$f" ] || { echo "tutorial: runs/tutorial_a5/python_figures/$f is missing" >&2; exit 1; }
+done
+[ -s runs/tutorial_py/summary.json ] || { echo "tutorial: runs/tutorial_py/summary.json is missing" >&2; exit 1; }
 for d in tutorial_channel3d tutorial_cylinder; do
   [ -s "runs/$d/summary.json" ] || { echo "tutorial: runs/$d/summary.json is missing" >&2; exit 1; }
   ls "runs/$d"/pictures/height_top_*.png >/dev/null

@@ -9,6 +9,7 @@ scripts/install_deps.sh
 scripts/check_layers.sh
 cmake --preset release
 cmake --build --preset release -j2
+scripts/install_python_path.sh build/release  # plain `python3 -c "import granmps"` (docs/python.md)
 ctest --preset release --output-on-failure -j2
 
 # Sanitizers: the unit tests, without the whole-simulation runs (10-20x slower under ASan; the

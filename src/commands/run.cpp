@@ -43,8 +43,9 @@ extern "C" void request_stop(int sig) {
 
 class StopSignalGuard {
  public:
-  StopSignalGuard() {
+  explicit StopSignalGuard(bool catch_signals) : active_(catch_signals) {
     stop_signal.store(0);
+    if (!active_) return;
     struct sigaction sa {};
     sa.sa_handler = request_stop;
     sigemptyset(&sa.sa_mask);
@@ -53,6 +54,7 @@ class StopSignalGuard {
     sigaction(SIGTERM, &sa, &old_term_);
   }
   ~StopSignalGuard() {
+    if (!active_) return;
     sigaction(SIGINT, &old_int_, nullptr);
     sigaction(SIGTERM, &old_term_, nullptr);
   }
@@ -60,6 +62,7 @@ class StopSignalGuard {
   StopSignalGuard& operator=(const StopSignalGuard&) = delete;
 
  private:
+  bool active_;
   struct sigaction old_int_ {};
   struct sigaction old_term_ {};
 };
@@ -138,6 +141,12 @@ class CaseRun {
       write_outputs(dt);
       if (stop_signal.load() != 0) break;
       const double el = seconds_since(loop0_);
+      if (opt_.after_step &&
+          !opt_.after_step(StepReport{solver_.time(), info_.end_time, dt, st_.steps,
+                                      solver_.last_stats().ppe_iterations, el})) {
+        stopped_by_caller_ = true;
+        break;
+      }
       const double frac = solver_.time() / info_.end_time;
       progress_.update(solver_.time(), info_.end_time, dt, steps_here_ / std::max(el, 1e-9),
                        solver_.last_stats().ppe_iterations,
@@ -371,6 +380,7 @@ class CaseRun {
   nlohmann::json finish() {
     progress_.finish();
     const int signal = stop_signal.load();
+    const bool interrupted = signal != 0 || stopped_by_caller_;
     // The loop ends before the final checkpoint, as it starts after the state at t = 0: the
     // checkpoint's time (final_checkpoint_seconds) is in wall_seconds.
     const double loop_seconds = st_.loop_seconds + seconds_since(loop0_);
@@ -384,11 +394,11 @@ class CaseRun {
       write_vtu(dir_ / "failed_state.vtu", ps_, solver_.time());
     }
     const double wall = st_.wall_seconds + seconds_since(wall0_);
-    const nlohmann::json j = summary(signal, wall, loop_seconds, final_checkpoint_seconds);
+    const nlohmann::json j = summary(interrupted, wall, loop_seconds, final_checkpoint_seconds);
     write_text_atomically(dir_ / "summary.json", j.dump(2) + "\n");
     progress_.say(fmt::format("{} after {:.0f} steps, t = {:.4f} s, {:.1f} s wall; summary in {}",
                               !failure_.empty() ? "FAILED"
-                              : signal != 0     ? "INTERRUPTED"
+                              : interrupted     ? "INTERRUPTED"
                                                 : "done",
                               st_.steps, solver_.time(), wall, (dir_ / "summary.json").string()));
     if (column())
@@ -406,23 +416,23 @@ class CaseRun {
       throw StepFailure(failure_ + " (last good state in " + (dir_ / "failed_state.vtu").string() +
                         "; continue with granmps run --restart " + dir_.string() +
                         " --set <smaller numerics.courant>)");
-    if (signal != 0)
+    if (interrupted)
       throw RunInterrupted(
-          fmt::format("stopped by signal {} at t = {} s; continue with granmps run "
-                      "--restart {}",
-                      signal, solver_.time(), dir_.string()));
+          fmt::format("stopped by {} at t = {} s; continue with granmps run --restart {}",
+                      signal != 0 ? fmt::format("signal {}", signal) : std::string("its caller"),
+                      solver_.time(), dir_.string()));
     return j;
   }
 
   // summary.json's content.
-  nlohmann::json summary(int signal, double wall, double loop_seconds,
+  nlohmann::json summary(bool interrupted, double wall, double loop_seconds,
                          double final_checkpoint_seconds) const {
     nlohmann::json j;
     j["case"] = info_.name;
     j["case_file"] = params_.file;
     j["type"] = info_.type;
     j["dimension"] = D;
-    j["status"] = !failure_.empty() ? "failed" : signal != 0 ? "interrupted" : "completed";
+    j["status"] = !failure_.empty() ? "failed" : interrupted ? "interrupted" : "completed";
     if (!failure_.empty()) j["failure"] = failure_;
     j["particles"] = ps_.size();
     j["fluid_particles"] = fluid_;
@@ -519,7 +529,7 @@ class CaseRun {
   const CaseParams& params_;
   const RunOptions& opt_;
   const Clock::time_point wall0_ = Clock::now();
-  const StopSignalGuard signals_;
+  const StopSignalGuard signals_{opt_.catch_signals};
   ParticleSet<D> ps_;
   BuiltCase<D> bc_;
   const CaseInfo info_;
@@ -539,9 +549,10 @@ class CaseRun {
   FlowMeasures fm_;
   Clock::time_point loop0_, last_checkpoint_;
   double startup_seconds_ = 0.0;
-  long steps_here_ = 0;     // steps of this invocation (the progress line's speed)
-  std::string failure_;     // why the run failed; empty while it did not
-  Checkpoint before_step_;  // the last good state, for a retry with a smaller dt
+  long steps_here_ = 0;             // steps of this invocation (the progress line's speed)
+  std::string failure_;             // why the run failed; empty while it did not
+  bool stopped_by_caller_ = false;  // RunOptions::after_step said stop
+  Checkpoint before_step_;          // the last good state, for a retry with a smaller dt
 };
 
 template <int D>

@@ -2,6 +2,7 @@
 // the time series, profiles and summary.json.
 #pragma once
 #include <filesystem>
+#include <functional>
 #include <nlohmann/json.hpp>
 #include <stdexcept>
 #include <string>
@@ -19,12 +20,28 @@ class RunInterrupted : public std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
+// Where a run stands after a step (RunOptions::after_step).
+struct StepReport {
+  double time = 0.0;      // simulated s
+  double end_time = 0.0;  // s
+  double dt = 0.0;        // the step just taken, s
+  double steps = 0;       // steps since the run started (restarts included)
+  int ppe_iterations = 0;
+  double wall_seconds = 0.0;  // of the time loop in this invocation
+};
+
 struct RunOptions {
   std::filesystem::path out_dir;  // empty: runs/<case name>
   int threads = 0;                // 0: OpenMP default
   bool quiet = false;
   bool verbose = false;  // also a line per frame, checkpoint and retried step
   bool force = false;    // overwrite an existing run directory
+  // SIGINT and SIGTERM stop the run after its step (the command). A host with handlers of its
+  // own (the Python module) leaves them alone and stops the run through after_step.
+  bool catch_signals = true;
+  // Called after every step and its outputs, on the thread that runs the case; false stops the
+  // run as a signal does (checkpoint, outputs, status "interrupted", then RunInterrupted).
+  std::function<bool(const StepReport&)> after_step;
 };
 
 // The checkpoint of a run directory (written every N steps or T wall seconds, at a signal and at
