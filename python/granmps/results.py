@@ -183,11 +183,32 @@ class Run:
     def surface(self, i):
         """The free surface h(x) at the i-th frame: x_m, h_m (3D with a width: also h_mid_m and
         h_wall_m), from surface/h_NNNNN.csv (column cases)."""
+        return read_csv(self._path("surface", f"h_{self._frame_index(i):05d}.csv"))
+
+    @property
+    def regimes(self):
+        """regimes.csv (a mu(I) material): at each time-series row, each region's particles, area (2D,
+        m^2) or volume (3D, m^3), tau_xy, |tau_xy|/p and speed, mean and spread."""
+        return read_csv(self._path("regimes.csv"))
+
+    def interface(self, i):
+        """The static-flowing interface at the i-th frame: x_m, x_over_L0, h_m (surface),
+        y_interface_m, flowing_thickness_m, from interface/interface_NNNNN.csv."""
+        return read_csv(self._path("interface", f"interface_{self._frame_index(i):05d}.csv"))
+
+    def grid(self, i):
+        """The fields coarse-grained on the grid at the i-th frame (grid.write), one row a node:
+        x_m, y_m, u_m_s, v_m_s, speed_m_s, p_Pa, tau_xy_Pa, shear_rate_1_s, I, mu,
+        solid_fraction, fill, density_kg_m3 (nan outside the material), from
+        grid/grid_NNNNN.csv; summary["grid"] gives its nodes, spacing and kernel."""
+        return read_csv(self._path("grid", f"grid_{self._frame_index(i):05d}.csv"))
+
+    def _frame_index(self, i):
         n = len(self._series())
         k = i + n if i < 0 else i
         if not 0 <= k < n:
             raise IndexError(f"{self.dir}: frame {i} of {n}")
-        return read_csv(self._path("surface", f"h_{k:05d}.csv"))
+        return k
 
     def profiles(self):
         """The profiles written: a list of (kind, position, t_star, file), kind "section" (at

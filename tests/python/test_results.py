@@ -101,6 +101,31 @@ def test_surface_of_a_frame(python_run):
     assert np.all(np.abs(h0["h_m"][inside] - s["H0_m"]) <= s["spacing_m"])
 
 
+def test_regimes_and_interface(python_run):
+    regimes = python_run.regimes
+    assert np.array_equal(regimes["t_s"], python_run.timeseries["t_s"])  # a row a time-series row
+    # Every material particle is in one region at every output time.
+    total = (regimes["quasi_static_particles"] + regimes["flowing_particles"] +
+             regimes["free_fall_particles"])
+    assert np.all(total == python_run.summary["fluid_particles"])
+    i = python_run.interface(-1)
+    assert np.all(i["y_interface_m"] <= i["h_m"] + 1e-12)
+    assert np.allclose(i["flowing_thickness_m"], i["h_m"] - i["y_interface_m"])
+
+
+def test_grid_fields(tmp_path):
+    # The grid is off in the shared coarse run (COARSE); one short run writes it.
+    r = granmps.run(CASE, out=tmp_path / "grid", set={**COARSE, "grid.write": True,
+                                                      "case.end_time": 0.02},
+                    threads=1, quiet=True)
+    g = r.grid(-1)
+    nx, ny = r.summary["grid"]["nodes"]
+    assert len(g) == nx * ny
+    assert {"x_m", "y_m", "u_m_s", "solid_fraction"} <= set(g.dtype.names)
+    with pytest.raises(IndexError):
+        r.grid(len(r.frames))
+
+
 def test_a_missing_run_directory(tmp_path):
     with pytest.raises(granmps.RunDirectoryError, match="no such run directory"):
         granmps.Run(tmp_path / "nothing")

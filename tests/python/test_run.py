@@ -19,8 +19,9 @@ from conftest import CASE, COARSE, command, set_args
 def without_timings(summary):
     # Wall-clock figures differ between any two runs; everything else is the physics and must
     # not (same input, same thread count: docs/method.md, Reproducibility).
-    # (walls_time_share_estimate weighs the phases' measured wall times.)
-    return {k: v for k, v in summary.items()
+    # (walls_time_share_estimate weighs the phases' measured wall times; grid.wall_seconds is
+    # nested.)
+    return {k: without_timings(v) if isinstance(v, dict) else v for k, v in summary.items()
             if "seconds" not in k and "per_second" not in k and "time_share" not in k}
 
 
