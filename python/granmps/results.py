@@ -203,6 +203,18 @@ class Run:
         grid/grid_NNNNN.csv; summary["grid"] gives its nodes, spacing and kernel."""
         return read_csv(self._path("grid", f"grid_{self._frame_index(i):05d}.csv"))
 
+    def grid_image(self, i):
+        """The grid at the i-th frame as images: {name: array of shape (ny, nx)}, row k at
+        y = origin + k spacing, column m at x = origin + m spacing (as matplotlib's imshow
+        with origin="lower" draws them; nan outside the material)."""
+        g = self.grid(i)
+        nx, ny = self.summary["grid"]["nodes"]
+        if len(g) != nx * ny:
+            raise RunDirectoryError(f"{self.dir}: grid frame {i} has {len(g)} nodes, the "
+                                    f"summary {nx} x {ny}")
+        # x runs fastest in the file (the VTI's order).
+        return {n: g[n].reshape(ny, nx) for n in g.dtype.names}
+
     def _frame_index(self, i):
         n = len(self._series())
         k = i + n if i < 0 else i

@@ -105,10 +105,12 @@ void migrate(ParticleSet<D>& ps, const std::vector<int>& owners, MPI_Comm comm) 
 }
 
 template <int D>
-std::size_t add_halo(ParticleSet<D>& ps, double radius, MPI_Comm comm) {
+void Halo<D>::build(ParticleSet<D>& ps, double radius, MPI_Comm comm) {
+  comm_ = comm;
   int rank = 0, size = 1;
   MPI_Comm_rank(comm, &rank);
   MPI_Comm_size(comm, &size);
+  if (ghosts_ > 0) ps.resize(own_);  // the ghosts of the last build
   const std::size_t own = ps.size();
   // Every process's bounding box of its own particles (empty: lo > hi), grown by the radius.
   std::vector<double> box(2 * D, 0.0);
@@ -139,13 +141,85 @@ std::size_t add_halo(ParticleSet<D>& ps, double radius, MPI_Comm comm) {
       if (d2 <= radius * radius) sends.emplace_back(i, q);
     }
   }
+  send_particles_.clear();
+  send_count_.assign(static_cast<std::size_t>(size), 0);
+  for (const auto& [i, to] : sends) {
+    send_particles_.push_back(i);
+    ++send_count_[static_cast<std::size_t>(to)];
+  }
+  receive_count_.assign(static_cast<std::size_t>(size), 0);
+  MPI_Alltoall(send_count_.data(), 1, MPI_INT, receive_count_.data(), 1, MPI_INT, comm);
   exchange(ps, sends, true, comm);
-  return own;
+  own_ = own;
+  ghosts_ = ps.size() - own;
+  bytes_built_ = static_cast<double>(sends.size()) * ps.field_bytes_per_particle();
+  bytes_refreshed_ = 0.0;
+}
+
+template <int D>
+template <typename T>
+void Halo<D>::refresh(std::vector<T>& values) const {
+  if (values.size() != own_ + ghosts_)
+    throw std::invalid_argument("Halo::refresh: one value per particle, own and ghosts");
+  std::vector<T> out(send_particles_.size());
+  for (std::size_t k = 0; k < out.size(); ++k) out[k] = values[send_particles_[k]];
+  const auto bytes = [](std::vector<int> counts) {
+    for (int& c : counts) c *= static_cast<int>(sizeof(T));
+    return counts;
+  };
+  const auto sc = bytes(send_count_), rc = bytes(receive_count_);
+  const auto so = offsets_of(sc), ro = offsets_of(rc);
+  MPI_Alltoallv(out.data(), sc.data(), so.data(), MPI_BYTE, values.data() + own_, rc.data(),
+                ro.data(), MPI_BYTE, comm_);
+  bytes_refreshed_ += static_cast<double>(out.size() * sizeof(T));
+}
+
+template <int D>
+void Halo<D>::refresh(ParticleSet<D>& ps, const std::vector<std::string>& fields) const {
+  for (const std::string& name : fields) {
+    // The field's kind: a name is registered once, in one of the three registries.
+    if (std::any_of(ps.scalars().begin(), ps.scalars().end(),
+                    [&](const auto& f) { return f.name == name; }))
+      refresh(ps.scalar(name));
+    else if (std::any_of(ps.vectors().begin(), ps.vectors().end(),
+                         [&](const auto& f) { return f.name == name; }))
+      refresh(ps.vector(name));
+    else
+      refresh(ps.integer(name));  // throws std::logic_error naming an unknown field
+  }
+}
+
+template <int D>
+GlobalRows global_rows(const Halo<D>& halo, const std::vector<char>& unknown, MPI_Comm comm) {
+  const std::size_t own = halo.own(), n = own + halo.ghosts();
+  if (unknown.size() < own) throw std::invalid_argument("global_rows: one flag per own particle");
+  GlobalRows g;
+  g.row.assign(n, -1);
+  for (std::size_t i = 0; i < own; ++i)
+    if (unknown[i]) ++g.count;
+  MPI_Exscan(&g.count, &g.first, 1, MPI_INT, MPI_SUM, comm);
+  int rank = 0;
+  MPI_Comm_rank(comm, &rank);
+  if (rank == 0) g.first = 0;  // MPI_Exscan leaves the first process's result undefined
+  MPI_Allreduce(&g.count, &g.total, 1, MPI_INT, MPI_SUM, comm);
+  int next = g.first;
+  for (std::size_t i = 0; i < own; ++i)
+    if (unknown[i]) g.row[i] = next++;
+  halo.refresh(g.row);
+  return g;
 }
 
 template void migrate<2>(ParticleSet<2>&, const std::vector<int>&, MPI_Comm);
 template void migrate<3>(ParticleSet<3>&, const std::vector<int>&, MPI_Comm);
-template std::size_t add_halo<2>(ParticleSet<2>&, double, MPI_Comm);
-template std::size_t add_halo<3>(ParticleSet<3>&, double, MPI_Comm);
+template class Halo<2>;
+template class Halo<3>;
+template void Halo<2>::refresh(std::vector<double>&) const;
+template void Halo<3>::refresh(std::vector<double>&) const;
+template void Halo<2>::refresh(std::vector<Vec<2>>&) const;
+template void Halo<3>::refresh(std::vector<Vec<3>>&) const;
+template void Halo<2>::refresh(std::vector<std::int32_t>&) const;
+template void Halo<3>::refresh(std::vector<std::int32_t>&) const;
+template GlobalRows global_rows<2>(const Halo<2>&, const std::vector<char>&, MPI_Comm);
+template GlobalRows global_rows<3>(const Halo<3>&, const std::vector<char>&, MPI_Comm);
 
 }  // namespace granmps

@@ -4,6 +4,7 @@
 #pragma once
 #include <mpi.h>
 
+#include <string>
 #include <vector>
 
 #include "core/particles.hpp"
@@ -19,10 +20,54 @@ namespace granmps {
 template <int D>
 void migrate(ParticleSet<D>& particles, const std::vector<int>& owners, MPI_Comm comm);
 
-// Appends to this process's particles copies of the other processes' particles that lie within
-// radius of its own (the halo a neighbour search of that radius reads), with all their fields,
-// in the order of migrate. Returns the number of own particles, which stay first. Collective.
+// The halo of a process: copies ("ghosts") of the other processes' particles within a radius of
+// its own, appended after its own particles, which a neighbour search of that radius reads; and
+// the lists that refresh the ghosts' fields between the phases of a step, as the owners change
+// them (docs/method.md, Distributed runs).
 template <int D>
-std::size_t add_halo(ParticleSet<D>& particles, double radius, MPI_Comm comm);
+class Halo {
+ public:
+  // Drops the ghosts of a previous build (the particles from own() on), then appends copies of
+  // the other processes' particles within radius of this one's, with all their fields, in the
+  // order of migrate. Collective over comm.
+  void build(ParticleSet<D>& particles, double radius, MPI_Comm comm);
+  // Particles [0, own()) are this process's, [own(), own() + ghosts()) the ghosts.
+  std::size_t own() const { return own_; }
+  std::size_t ghosts() const { return ghosts_; }
+  // Sends the owners' current values of the named fields (scalars, vectors or integers) to their
+  // ghosts: the same particles as at build(), at the same indices, wherever they have moved since
+  // (a sort or a migration of the own particles needs a new build). Collective; every process
+  // names the same fields.
+  void refresh(ParticleSet<D>& particles, const std::vector<std::string>& fields) const;
+  // The same for an array of one value per particle, own and ghosts (the global numbers of a
+  // distributed system's unknowns, global_rows).
+  template <typename T>
+  void refresh(std::vector<T>& values) const;
+  // Bytes this process has sent for its ghosts elsewhere: at the last build, and by every
+  // refresh since (the halo's share of a step's communication).
+  double bytes_built() const { return bytes_built_; }
+  double bytes_refreshed() const { return bytes_refreshed_; }
+
+ private:
+  MPI_Comm comm_ = MPI_COMM_SELF;
+  std::vector<std::size_t> send_particles_;  // own particles copied out, by receiving process
+  std::vector<int> send_count_, receive_count_;
+  std::size_t own_ = 0, ghosts_ = 0;
+  double bytes_built_ = 0.0;
+  mutable double bytes_refreshed_ = 0.0;
+};
+
+// The rows of a distributed system whose unknowns are particles (the PPE's, the viscous
+// prediction's): process r numbers its own unknowns (unknown[i] for i < own) in particle order
+// from the sum of the counts of the processes before it; each ghost gets its owner's number, or
+// -1 where it is no unknown. Collective.
+struct GlobalRows {
+  std::vector<int> row;  // of each particle, own and ghosts; -1: no unknown
+  int first = 0;         // this process's first row
+  int count = 0;         // this process's rows
+  int total = 0;         // over all processes
+};
+template <int D>
+GlobalRows global_rows(const Halo<D>& halo, const std::vector<char>& unknown, MPI_Comm comm);
 
 }  // namespace granmps

@@ -124,6 +124,12 @@ def test_grid_fields(tmp_path):
     assert {"x_m", "y_m", "u_m_s", "solid_fraction"} <= set(g.dtype.names)
     with pytest.raises(IndexError):
         r.grid(len(r.frames))
+    image = r.grid_image(-1)
+    spacing = r.summary["grid"]["spacing_m"]
+    x0, y0 = r.summary["grid"]["origin_m"]
+    assert image["u_m_s"].shape == (ny, nx)
+    assert np.allclose(image["x_m"][0], x0 + spacing * np.arange(nx))
+    assert np.allclose(image["y_m"][:, 0], y0 + spacing * np.arange(ny))
 
 
 def test_a_missing_run_directory(tmp_path):
