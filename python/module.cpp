@@ -3,6 +3,7 @@
 // (check), the run (run_case, restart_run) with a progress hook and Ctrl-C, and the VTU reader,
 // whose arrays it hands to numpy without a copy. docs/python.md describes the module.
 #include <fmt/format.h>
+#include <omp.h>
 #include <pybind11/numpy.h>
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
@@ -204,6 +205,11 @@ void run_with_hooks(RunOptions opt, const std::string& dir, const py::object& pr
       return false;
     }
   };
+  // run_case sets OpenMP's thread count for the process; the caller's is restored after.
+  struct RestoreThreads {
+    int threads = omp_get_max_threads();
+    ~RestoreThreads() { omp_set_num_threads(threads); }
+  } restore_threads;
   try {
     py::gil_scoped_release release;
     go(opt);

@@ -145,6 +145,14 @@ def test_ctrl_c_stops_the_run_with_a_checkpoint(tmp_path):
     assert r.summary["status"] == "completed"
 
 
+def test_threads_apply_to_their_run_only(tmp_path):
+    short = {**COARSE, "case.end_time": 0.004}
+    default = granmps.run(CASE, out=tmp_path / "a", set=short, quiet=True).summary["threads"]
+    assert granmps.run(CASE, out=tmp_path / "b", set=short, threads=default + 1,
+                       quiet=True).summary["threads"] == default + 1
+    assert granmps.run(CASE, out=tmp_path / "c", set=short, quiet=True).summary["threads"] == default
+
+
 def test_command_line_sets_and_python_sets_agree():
     # The overrides reach the parser as the command's --set text.
     assert set_args({"a.b": 0.1, "c": True, "d": "x", "e": [1, 2.5]}) == [
