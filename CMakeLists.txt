@@ -40,8 +40,8 @@ add_library(granmps_lib STATIC ${GRANMPS_SOURCES})
 target_include_directories(granmps_lib PUBLIC ${CMAKE_SOURCE_DIR}/src)
 target_link_libraries(granmps_lib
   PUBLIC OpenMP::OpenMP_CXX Eigen3::Eigen fmt::fmt nlohmann_json::nlohmann_json
-         tomlplusplus::tomlplusplus PkgConfig::CAIRO
-  PRIVATE granmps_warnings ${HYPRE_LIBRARY} ${ZOLTAN_LIBRARY} MPI::MPI_CXX)
+         tomlplusplus::tomlplusplus PkgConfig::CAIRO MPI::MPI_CXX
+  PRIVATE granmps_warnings ${HYPRE_LIBRARY} ${ZOLTAN_LIBRARY})
 target_include_directories(granmps_lib SYSTEM PRIVATE ${HYPRE_INCLUDE_DIR} ${ZOLTAN_INCLUDE_DIR})
 target_compile_definitions(granmps_lib PUBLIC GRANMPS_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 # No errno from the math functions (nothing reads it): sqrt then compiles to one instruction
@@ -107,7 +107,8 @@ if(GRANMPS_BUILD_TESTS)
   foreach(mpi_test distributed_pcg:DistributedPcgMatchesOneProcess
                    rcb_balance:RcbKeepsTheRanksBalancedThroughTheCollapse
                    migrate:MigrationMovesEveryParticleWithItsFields
-                   halo:HaloHoldsEveryNeighbourOfTheOwnParticles)
+                   halo:HaloHoldsEveryNeighbourOfTheOwnParticles
+                   distributed_step:DistributedStepMatchesOneProcess)
     string(REPLACE ":" ";" parts ${mpi_test})
     list(GET parts 0 program)
     list(GET parts 1 name)

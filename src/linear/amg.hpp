@@ -11,21 +11,13 @@
 
 #include "linear/cg.hpp"
 #include "linear/csr.hpp"
+#include "linear/row_block.hpp"
 
 namespace granmps {
 
 // Initialises MPI (as a singleton when not started by mpirun) and hypre on first use; both are
 // finalised at exit.
 void ensure_mpi_and_hypre();
-
-// The rows of a distributed system that this process holds: rows [first, first + A.rows()) of
-// the global numbering, in which A's column indices are given; comm spans every process that
-// holds a block (each calls setup and solve, a block may be empty). One process: the whole
-// system, on MPI_COMM_SELF.
-struct RowBlock {
-  MPI_Comm comm = MPI_COMM_SELF;
-  int first = 0;
-};
 
 // Conjugate gradients preconditioned by one BoomerAMG V-cycle (HMIS coarsening, extended+i
 // interpolation, symmetric hybrid Gauss-Seidel smoothing: hypre's recommended set for 2D and 3D

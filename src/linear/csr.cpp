@@ -6,13 +6,14 @@
 
 namespace granmps {
 
-void CsrRows::set_row_sizes(const std::vector<int>& sizes) {
+void CsrRows::set_row_sizes(const std::vector<int>& sizes, int columns) {
   if (precision_ != stored_) {  // the matrix of the other precision is freed
     As_ = CsrMatrix<float>();
     Ad_ = CsrMatrix<double>();
     stored_ = precision_;
   }
   const int n = static_cast<int>(sizes.size());
+  const int m = columns < 0 ? n : columns;
   long nnz = 0;
   for (int s : sizes) nnz += s;
   // The entries are refilled by the caller, so a matrix that must grow is freed before the new
@@ -21,10 +22,10 @@ void CsrRows::set_row_sizes(const std::vector<int>& sizes) {
   const auto allocate = [&](auto& A) {
     if (nnz > A.data().allocatedSize()) {
       A = std::remove_reference_t<decltype(A)>();
-      A.resize(n, n);
+      A.resize(n, m);
       A.reserve(nnz + nnz / 20);
     } else {
-      A.resize(n, n);
+      A.resize(n, m);
     }
     A.makeCompressed();
     A.resizeNonZeros(nnz);

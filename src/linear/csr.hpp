@@ -41,8 +41,10 @@ class CsrRows {
  public:
   // The precision of the entries from the next set_row_sizes on (single by default).
   void set_precision(MatrixPrecision p) { precision_ = p; }
-  // Allocates the rows with the given number of stored entries each (diagonal included).
-  void set_row_sizes(const std::vector<int>& sizes);
+  // Allocates the rows with the given number of stored entries each (diagonal included), of a
+  // matrix with `columns` columns (-1: square; more where the rows are a process's block of a
+  // distributed system, their columns numbered globally).
+  void set_row_sizes(const std::vector<int>& sizes, int columns = -1);
   int* columns(int row) { return inner() + outer()[row]; }
   RowValues values(int row) {
     return single() ? RowValues(As_.valuePtr() + outer()[row], nullptr)

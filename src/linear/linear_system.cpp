@@ -30,6 +30,7 @@ void SpdSystem::prepare(Preconditioner pc) {
   // auto: Jacobi when deflated (the coarse space does what AMG's levels would, at a fraction of
   // the setup), else AMG above amg_threshold unknowns.
   const bool deflation_set = coarse_request_.has_value();
+  if (distributed()) pc = Preconditioner::amg;
   if (pc == Preconditioner::automatic)
     pc = rows() > amg_threshold && !deflation_set ? Preconditioner::amg : Preconditioner::jacobi;
   prepared_ = pc;
@@ -58,7 +59,7 @@ void SpdSystem::prepare(Preconditioner pc) {
     // factorised inside the solve, block by block, by the thread that applies it
   } else {
     if (!amg_) amg_ = std::make_unique<AmgSolver>();
-    with_matrix([&](const auto& A) { amg_->setup(A); });
+    with_matrix([&](const auto& A) { amg_->setup(A, block_); });
   }
 }
 
@@ -78,6 +79,8 @@ void SpdSystem::solve_cg(const double* b, double* x, double tolerance, int max_i
 SolveStats SpdSystem::solve_prepared(const Eigen::VectorXd& b, Eigen::VectorXd& x, double tolerance,
                                      int max_iter) {
   SolveStats st;
+  // A distributed solve is collective: no process leaves it early.
+  if (distributed()) return amg_->solve(b, x, tolerance, max_iter);
   if (rows() == 0) return st;
   if (b.norm() == 0.0) {
     x.setZero();
@@ -94,7 +97,7 @@ std::array<SolveStats, K> SpdSystem::solve_prepared_interleaved(const std::vecto
                                                                 double tolerance, int max_iter) {
   std::array<SolveStats, K> st{};
   const auto n = static_cast<std::size_t>(rows());
-  if (n == 0) return st;
+  if (n == 0 && !distributed()) return st;
   if (prepared_ != Preconditioner::amg) {
     solve_cg<K>(b.data(), x.data(), tolerance, max_iter, st.data());
     return st;

@@ -13,6 +13,7 @@
 #include "linear/csr.hpp"
 #include "linear/deflation.hpp"
 #include "linear/options.hpp"
+#include "linear/row_block.hpp"
 
 namespace granmps {
 
@@ -38,6 +39,12 @@ class SpdSystem : public CsrRows {
   using CoarseBuild = granmps::CoarseBuild;
   std::vector<int>& coarse_group_of_row();
   void set_coarse_groups(int groups, int dimension, CoarseBuild build = CoarseBuild::when_needed);
+  // The rows are this process's block of a system distributed over the processes of
+  // block.comm, their columns numbered globally: every solve is then hypre's PCG with BoomerAMG
+  // across them (whatever preconditioner is asked for), and every process takes part in each,
+  // an empty block too. MPI_COMM_SELF: a system of one process, as by default.
+  void set_row_block(RowBlock block) { block_ = block; }
+  bool distributed() const { return block_.comm != MPI_COMM_SELF; }
   // Several right-hand sides with one factorisation of the preconditioner.
   void prepare(Preconditioner pc);
   SolveStats solve_prepared(const Eigen::VectorXd& b, Eigen::VectorXd& x, double tolerance,
@@ -55,6 +62,7 @@ class SpdSystem : public CsrRows {
   void solve_cg(const double* b, double* x, double tolerance, int max_iter, SolveStats* stats);
 
   Preconditioner prepared_ = Preconditioner::jacobi;
+  RowBlock block_;
   Eigen::VectorXd inverse_diagonal_;  // Jacobi's
   std::vector<double> work_;          // the CG's vectors, partial sums and factor (cg.hpp)
   std::vector<int> iwork_;            // where the factor's rows start and hold their diagonal

@@ -31,6 +31,12 @@ class Halo {
   // the other processes' particles within radius of this one's, with all their fields, in the
   // order of migrate. Collective over comm.
   void build(ParticleSet<D>& particles, double radius, MPI_Comm comm);
+  // Removes the ghosts (the particles from own() on); the own particles may then change (a
+  // migration, a removal) before the next build.
+  void drop(ParticleSet<D>& particles) {
+    particles.resize(own_);
+    ghosts_ = 0;
+  }
   // Particles [0, own()) are this process's, [own(), own() + ghosts()) the ghosts.
   std::size_t own() const { return own_; }
   std::size_t ghosts() const { return ghosts_; }

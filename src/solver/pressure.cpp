@@ -47,6 +47,7 @@ void Solver<D>::select_ppe_unknowns() {
     }
     in_system[i] = surface[i] ? 0 : 1;
   }
+  sync(in_system);  // a ghost's, seen from its owner's neighbours
 
   // The divergence sees boundary particles moving at u_wall + dt g: gravity's push into a wall is
   // balanced by the hydrostatic extrapolation below, and only the flow's own motion relative to
@@ -59,7 +60,10 @@ void Solver<D>::select_ppe_unknowns() {
   // its particles moving, in the wall's tangent plane (of its wall_faces), with the material beside
   // it (the kernel-weighted mean of u* over its fluid neighbours), so that sliding over the
   // wall's lattice reads as neither compression nor expansion (docs/method.md, Walls).
-  if (!walls_slip()) return;
+  if (!walls_slip()) {
+    sync(u_div_);
+    return;
+  }
   const auto slips = slipping_wall();
   const auto& faces = ps_.integer("wall_faces");
   neighbors_.parallel_for_each([&](std::size_t i) {
@@ -74,6 +78,7 @@ void Solver<D>::select_ppe_unknowns() {
     for (int a = 0; a < D; ++a)  // the components along the normals of its faces stay the wall's
       if (!(faces[i] & (wall_face(a, +1) | wall_face(a, -1)))) u_div_[i][a] = mean[a] / sum_w;
   });
+  sync(u_div_);
 }
 
 // Rows of the unknowns, with a flag on the rows that touch a Dirichlet (surface) particle.
@@ -114,7 +119,7 @@ void Solver<D>::assemble_ppe() {
                   }
                   diag += coef * w;
                   if (in_system[j] == 1) {
-                    add(row_of_[j], -coef * w);
+                    add(column_of_[j], -coef * w);
                   } else {
                     grounded_[static_cast<std::size_t>(r)] = 1;
                   }
@@ -149,6 +154,8 @@ bool Solver<D>::pin_ungrounded_clusters() {
   const std::size_t n = ps_.size();
   std::vector<int>& in_system = unknown_state_;
   const int rows = system_.rows();
+  // Distributed, a cluster may span processes; not yet labelled across them (distribute).
+  if (dist_) return false;
   // Most steps: every cluster is shown to touch the surface at a fraction of the labelling's
   // cost.
   if (every_tree_marked(rows, system_.outer(), system_.inner(), grounded_, cluster_work_,
@@ -193,7 +200,10 @@ void Solver<D>::solve_ppe() {
   // loosen with the hydrostatic boundary terms and the compressibility term, which grow with
   // depth and pressure but say nothing about the flow.) A floor of 1e-12 |b| keeps a source of
   // zero, a fluid at rest, solvable.
-  const double b_norm = rhs_.norm(), source_norm = source_.norm();
+  // (Distributed: the norms over every process's rows, so that all solve to one tolerance.)
+  double squares[2] = {rhs_.squaredNorm(), source_.squaredNorm()};
+  if (dist_) MPI_Allreduce(MPI_IN_PLACE, squares, 2, MPI_DOUBLE, MPI_SUM, dist_->comm);
+  const double b_norm = std::sqrt(squares[0]), source_norm = std::sqrt(squares[1]);
   const double tolerance =
       b_norm > 0.0 ? std::max(s_.ppe_tolerance * source_norm / b_norm, 1e-12) : 1.0;
   SolveStats st;
@@ -214,6 +224,7 @@ void Solver<D>::solve_ppe() {
     if (s_.clamp_negative_pressure) pi = std::max(pi, 0.0);
     p[i] = pi;
   }
+  sync(p);
 }
 
 #define GRANMPS_PRESSURE(D)                           \

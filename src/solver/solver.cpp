@@ -48,10 +48,11 @@ double Solver<D>::max_fluid_speed() const {
   const auto& u = ps_.velocity();
   const auto& kind = ps_.kind();
   double umax = 0.0;
-  const std::size_t n = ps_.size();
+  const std::size_t n = own_count();
 #pragma omp parallel for schedule(static) reduction(max : umax)
   for (std::size_t i = 0; i < n; ++i)
     if (is_fluid(kind[i])) umax = std::max(umax, norm(u[i]));
+  if (dist_) MPI_Allreduce(MPI_IN_PLACE, &umax, 1, MPI_DOUBLE, MPI_MAX, dist_->comm);
   return umax;
 }
 
@@ -72,24 +73,39 @@ double Solver<D>::stable_dt() const {
 template <int D>
 void Solver<D>::step() {
   stats_ = StepStats{};
-  move_walls();                                         // prescribed wall velocity for this step
-  timed(phase_neighbors, [&] { build_neighbors(); });   // 1. neighbour lists at r^n
-  ps_.vector("acceleration") = ps_.velocity();          // u^n, for the step's acceleration
-  timed(phase_rheology, [&] { update_rheology(); });    // 2. |gamma|, p+, I, mu, eta from u^n
+  move_walls();  // prescribed wall velocity for this step
+  timed(phase_neighbors, [&] {
+    add_ghosts();       // distributed: the halo's copies of the other processes' particles
+    build_neighbors();  // 1. neighbour lists at r^n
+  });
+  // Distributed, each sync after a phase gives the ghosts their owners' values of what the
+  // phase changed and the next one reads (no-ops on one process).
+  ps_.vector("acceleration") = ps_.velocity();        // u^n, for the step's acceleration
+  timed(phase_rheology, [&] { update_rheology(); });  // 2. |gamma|, p+, I, mu, eta from u^n
+  sync({"eta"});
   timed(phase_viscosity, [&] { predict_velocity(); });  // 3. viscosity and gravity: u*
+  sync(u_star_);
   timed(phase_advection, [&] {
     advect_predicted();  // 4. r* = r^n + dt u*
     if (s_.collision) collide();
   });
+  if (s_.collision) {
+    sync(u_star_);
+    sync({"position"});
+  }
   timed(phase_free_surface, [&] { detect_free_surface(); });  // 5. n* and surface flags
+  sync({"number_density", "free_surface"});
   solve_pressure();  // 6. pressure Poisson equation (times its assembly and solve itself)
   count_work();
   timed(phase_correction, [&] {
     correct();  // 7. u^{n+1}, r^{n+1}
     record_acceleration();
   });
-  if (s_.shifting > 0.0)
+  if (s_.shifting > 0.0) {
+    sync({"position", "velocity"});
     timed(phase_advection, [&] { shift(); });  // particle shifting: keeps the distribution regular
+  }
+  drop_ghosts();
   time_ += dt_;
   timed(phase_correction, [&] {
     if (s_.remove_escaped) remove_escaped();
@@ -111,9 +127,34 @@ void Solver<D>::record_acceleration() {
 template <int D>
 void Solver<D>::refresh_diagnostics() {
   diagnostics_due_ = true;
+  add_ghosts();
   build_neighbors();
   update_rheology();
   detect_free_surface();
+  drop_ghosts();
+}
+
+template <int D>
+void Solver<D>::distribute(MPI_Comm comm) {
+  dist_ = std::make_unique<Distribution>(Distribution{comm, Halo<D>()});
+  // The tank's sites are all particles already, split among the processes with the rest.
+  s_.tank_walls.reset();
+  // hypre's PCG with AMG across the processes; no deflation by cells of one process's rows.
+  s_.ppe_deflation_cell = s_.viscosity_deflation_cell = 0.0;
+  dt_ = step_limit_ = s_.dt_initial > 0.0 ? s_.dt_initial : stable_dt();
+}
+
+template <int D>
+void Solver<D>::add_ghosts() {
+  if (!dist_) return;
+  const double rmax = std::max({s_.re_density, s_.re_gradient, s_.re_laplacian});
+  // The radius of the neighbour lists: every neighbour of an own particle is own or a ghost.
+  dist_->halo.build(ps_, (rmax + s_.neighbor_skin) * s_.spacing, dist_->comm);
+}
+
+template <int D>
+void Solver<D>::drop_ghosts() {
+  if (dist_) dist_->halo.drop(ps_);
 }
 
 template <int D>
@@ -123,10 +164,13 @@ void Solver<D>::build_neighbors() {
   update_wall_sites();
   const double rmax = std::max({s_.re_density, s_.re_gradient, s_.re_laplacian});
   // The particles in rows of the lattice's spacing (NeighborList::build).
-  neighbors_.build(
-      ps_, s_.domain, (rmax + s_.neighbor_skin) * s_.spacing,
-      walls_changed_ ? NeighborList<D>::Sort::always : NeighborList<D>::Sort::when_disordered,
-      s_.spacing);
+  // Distributed, the own particles and the ghosts after them keep their places (the halo's
+  // lists name them).
+  neighbors_.build(ps_, s_.domain, (rmax + s_.neighbor_skin) * s_.spacing,
+                   dist_            ? NeighborList<D>::Sort::never
+                   : walls_changed_ ? NeighborList<D>::Sort::always
+                                    : NeighborList<D>::Sort::when_disordered,
+                   s_.spacing);
   walls_changed_ = false;
 }
 
@@ -367,6 +411,7 @@ void Solver<D>::correct() {
                      : neighborhood_minimum(nb, i, k_gradient_.re, p, pressure_carrier);
     });
   }
+  sync(pmin_);  // the symmetric forms read the neighbours' minima
   // Gradients first (at r*), then the moves, so that no particle sees a neighbour already moved.
   scratch_.resize(n);
   neighbors_.parallel_for_each([&](std::size_t i) {

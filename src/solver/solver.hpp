@@ -15,6 +15,7 @@
 #include "linear/linear_system.hpp"
 #include "mps/kernel.hpp"
 #include "mps/operators.hpp"
+#include "neighbors/migrate.hpp"
 #include "neighbors/neighbor_list.hpp"
 #include "physics/rheology.hpp"
 #include "physics/wall_lattice.hpp"
@@ -100,6 +101,17 @@ class Solver {
   // current positions without advancing, for the first output frame.
   void refresh_diagnostics();
 
+  // Steps this process's share of a run distributed over the processes of comm (issue #26;
+  // docs/method.md, Distributed runs): the particles it holds are its own (the walls and dummies
+  // among them: all the tank's sites, numerics.wall_sites = "all", split with the rest); each
+  // step appends the ghosts of a halo of the neighbour radius, refreshes their values between
+  // the phases that read them, assembles the systems on the own rows with global numbers and
+  // solves them across the processes with hypre (PCG + BoomerAMG), reduces dt over them, and
+  // drops the ghosts again. Every process calls step() together; the clock must be the same on
+  // all (set_clock). Not yet across processes: the pinning of clusters that touch no surface.
+  void distribute(MPI_Comm comm);
+  bool distributed() const { return dist_ != nullptr; }
+
   // Largest dt that the stability limits allow at the current velocities.
   double stable_dt() const;
   double max_fluid_speed() const;  // m/s
@@ -140,6 +152,20 @@ class Solver {
   void shift();
   void check_state() const;
   void remove_escaped();
+  // A distributed step's ghosts (distribute): appended at its start, dropped at its end, and
+  // refreshed with their owners' values of the named fields or of a solver array in between.
+  // No-ops on one process.
+  void add_ghosts();
+  void drop_ghosts();
+  void sync(const std::vector<std::string>& fields) {
+    if (dist_) dist_->halo.refresh(ps_, fields);
+  }
+  template <typename T>
+  void sync(std::vector<T>& values) {
+    if (dist_) dist_->halo.refresh(values);
+  }
+  // The particles this process owns: all but the ghosts.
+  std::size_t own_count() const { return dist_ ? dist_->halo.own() : ps_.size(); }
   // The particles whose pressure the fluid reads (pressure gradient, rheology pressure): fluid
   // particles, and wall particles below the free surface. Wall particles on the surface (above
   // the material) stand for air at p = 0 and would bend the gradient at the material's surface.
@@ -211,7 +237,9 @@ class Solver {
   // The viscous prediction's system, then the PPE's: solved one after the other, they share
   // storage (at 1e6 particles the second matrix would cost 100 bytes a particle).
   SpdSystem system_;
-  std::vector<int> row_of_, row_sizes_, unknown_state_;
+  // row_of_: each own unknown's row of this process's block (-1: none, and every ghost);
+  // column_of_: each particle's column, its global row where distributed (ghosts too).
+  std::vector<int> row_of_, column_of_, row_sizes_, unknown_state_;
   std::vector<int> coarse_cell_;  // deflation: the group of each cell of the grid, or -1
   std::vector<char> grounded_;    // PPE rows that touch a surface particle
   std::vector<int> cluster_of_row_, cluster_work_;  // the PPE's clusters of coupled rows
@@ -220,6 +248,11 @@ class Solver {
   std::vector<Vec<D>> u_star_, scratch_, u_div_;
   std::vector<double> pmin_;
   bool diagnostics_due_ = true;
+  struct Distribution {
+    MPI_Comm comm;
+    Halo<D> halo;
+  };
+  std::unique_ptr<Distribution> dist_;  // null on one process
 };
 
 extern template class Solver<2>;

@@ -191,8 +191,8 @@ void Solver<D>::predict_implicit(const Neighborhood<D>& nb, const PairViscosity&
                 [&](std::size_t j, const Vec<D>&, double, double w) {
                   const double a = coef * viscosity(i, j) * w;
                   diag += a;
-                  if (row_of_[j] >= 0)
-                    add(row_of_[j], -a);
+                  if (column_of_[j] >= 0)
+                    add(column_of_[j], -a);
                   else
                     rhs += a * u[j];
                 });
