@@ -106,6 +106,7 @@ void migrate(ParticleSet<D>& ps, const std::vector<int>& owners, MPI_Comm comm) 
 
 template <int D>
 void Halo<D>::build(ParticleSet<D>& ps, double radius, MPI_Comm comm) {
+  const double t0 = MPI_Wtime();
   comm_ = comm;
   int rank = 0, size = 1;
   MPI_Comm_rank(comm, &rank);
@@ -151,9 +152,10 @@ void Halo<D>::build(ParticleSet<D>& ps, double radius, MPI_Comm comm) {
   MPI_Alltoall(send_count_.data(), 1, MPI_INT, receive_count_.data(), 1, MPI_INT, comm);
   exchange(ps, sends, true, comm);
   own_ = own;
-  ghosts_ = ps.size() - own;
+  ghosts_ = built_ = ps.size() - own;
   bytes_built_ = static_cast<double>(sends.size()) * ps.field_bytes_per_particle();
   bytes_refreshed_ = 0.0;
+  seconds_ += MPI_Wtime() - t0;
 }
 
 template <int D>
@@ -161,6 +163,7 @@ template <typename T>
 void Halo<D>::refresh(std::vector<T>& values) const {
   if (values.size() != own_ + ghosts_)
     throw std::invalid_argument("Halo::refresh: one value per particle, own and ghosts");
+  const double t0 = MPI_Wtime();
   std::vector<T> out(send_particles_.size());
   for (std::size_t k = 0; k < out.size(); ++k) out[k] = values[send_particles_[k]];
   const auto bytes = [](std::vector<int> counts) {
@@ -172,6 +175,7 @@ void Halo<D>::refresh(std::vector<T>& values) const {
   MPI_Alltoallv(out.data(), sc.data(), so.data(), MPI_BYTE, values.data() + own_, rc.data(),
                 ro.data(), MPI_BYTE, comm_);
   bytes_refreshed_ += static_cast<double>(out.size() * sizeof(T));
+  seconds_ += MPI_Wtime() - t0;
 }
 
 template <int D>

@@ -40,6 +40,7 @@ class Halo {
   // Particles [0, own()) are this process's, [own(), own() + ghosts()) the ghosts.
   std::size_t own() const { return own_; }
   std::size_t ghosts() const { return ghosts_; }
+  std::size_t ghosts_built() const { return built_; }  // by the last build, dropped or not
   // Sends the owners' current values of the named fields (scalars, vectors or integers) to their
   // ghosts: the same particles as at build(), at the same indices, wherever they have moved since
   // (a sort or a migration of the own particles needs a new build). Collective; every process
@@ -53,14 +54,18 @@ class Halo {
   // refresh since (the halo's share of a step's communication).
   double bytes_built() const { return bytes_built_; }
   double bytes_refreshed() const { return bytes_refreshed_; }
+  // Wall seconds in build() and refresh() since the process started: the halo's communication
+  // with its packing, and the waits for the slowest process.
+  double seconds() const { return seconds_; }
 
  private:
   MPI_Comm comm_ = MPI_COMM_SELF;
   std::vector<std::size_t> send_particles_;  // own particles copied out, by receiving process
   std::vector<int> send_count_, receive_count_;
-  std::size_t own_ = 0, ghosts_ = 0;
+  std::size_t own_ = 0, ghosts_ = 0, built_ = 0;
   double bytes_built_ = 0.0;
   mutable double bytes_refreshed_ = 0.0;
+  mutable double seconds_ = 0.0;
 };
 
 // The rows of a distributed system whose unknowns are particles (the PPE's, the viscous

@@ -111,6 +111,7 @@ class Solver {
   // all (set_clock). Not yet across processes: the pinning of clusters that touch no surface.
   void distribute(MPI_Comm comm);
   bool distributed() const { return dist_ != nullptr; }
+  const Halo<D>* halo() const { return dist_ ? &dist_->halo : nullptr; }  // null on one process
 
   // Largest dt that the stability limits allow at the current velocities.
   double stable_dt() const;
