@@ -17,7 +17,7 @@ void Solver<D>::solve_pressure() {
     select_ppe_unknowns();
     assemble_ppe();
     if (pin_ungrounded_clusters()) assemble_ppe();
-    check_finite_system(system_, rhs_.data(), 1, "pressure Poisson solve");
+    agreed([&] { check_finite_system(system_, rhs_.data(), 1, "pressure Poisson solve"); });
     deflate_by_cells(s_.ppe_deflation_cell, SpdSystem::CoarseBuild::beside_check);  // new source
   });
   solve_ppe();

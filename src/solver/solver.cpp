@@ -109,7 +109,7 @@ void Solver<D>::step() {
   time_ += dt_;
   timed(phase_correction, [&] {
     if (s_.remove_escaped) remove_escaped();
-    check_state();
+    agreed([&] { check_state(); });
   });
   dt_ = step_limit_ = stable_dt();  // 8. next dt
 }
@@ -155,6 +155,21 @@ void Solver<D>::add_ghosts() {
 template <int D>
 void Solver<D>::drop_ghosts() {
   if (dist_) dist_->halo.drop(ps_);
+}
+
+template <int D>
+void Solver<D>::fail_together(const std::string& failure) const {
+  int rank = 0, first = 0;
+  MPI_Comm_rank(dist_->comm, &rank);
+  const int mine = failure.empty() ? std::numeric_limits<int>::max() : rank;
+  MPI_Allreduce(&mine, &first, 1, MPI_INT, MPI_MIN, dist_->comm);
+  if (first == std::numeric_limits<int>::max()) return;
+  int length = rank == first ? static_cast<int>(failure.size()) : 0;
+  MPI_Bcast(&length, 1, MPI_INT, first, dist_->comm);
+  std::string message =
+      rank == first ? failure : std::string(static_cast<std::size_t>(length), ' ');
+  MPI_Bcast(message.data(), length, MPI_CHAR, first, dist_->comm);
+  throw StepFailure(fmt::format("process {}: {}", first, message));
 }
 
 template <int D>

@@ -165,6 +165,22 @@ class Solver {
   void sync(std::vector<T>& values) {
     if (dist_) dist_->halo.refresh(values);
   }
+  // Runs a check that may throw StepFailure on this process alone (a non-finite value, a
+  // particle out of the domain): distributed, every process then throws it, with the message of
+  // the lowest process that failed and its number, so that none waits in a collective call for
+  // one that stopped. On one process: check().
+  template <typename Check>
+  void agreed(Check&& check) {
+    if (!dist_) return check();
+    std::string failure;
+    try {
+      check();
+    } catch (const StepFailure& e) {
+      failure = e.what();
+    }
+    fail_together(failure);
+  }
+  void fail_together(const std::string& failure) const;
   // The particles this process owns: all but the ghosts.
   std::size_t own_count() const { return dist_ ? dist_->halo.own() : ps_.size(); }
   // The particles whose pressure the fluid reads (pressure gradient, rheology pressure): fluid

@@ -202,7 +202,7 @@ void Solver<D>::predict_implicit(const Neighborhood<D>& nb, const PairViscosity&
     }
     return diag;
   });
-  check_finite_system(system_, b_visc_.data(), D, "viscosity solve");
+  agreed([&] { check_finite_system(system_, b_visc_.data(), D, "viscosity solve"); });
   // A viscosity that depends on the flow changes the matrix every step, and the prediction
   // iterates; a constant one (water) mostly starts converged from u^n.
   deflate_by_cells(s_.viscosity_deflation_cell, rheology_->depends_on_flow()

@@ -4,13 +4,15 @@
 // start, split by RCB over all processes (weighted by the material) with a halo each; both
 // solve with hypre's PCG and BoomerAMG, to the case's tolerances. After the steps every
 // particle (by id) must be where the reference has it, at its velocity and pressure, to within
-// what the solves' tolerances leave (bars below). Exit status 0 when they agree.
+// what the solves' tolerances leave (bars below). Then a NaN planted on the last process must
+// stop the next step on every process with that process's failure. Exit status 0 when all holds.
 #include <mpi.h>
 
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <map>
+#include <string>
 #include <vector>
 
 #include "cases/builder.hpp"
@@ -51,6 +53,38 @@ std::map<int, State> material_by_id(const ParticleSet<2>& ps, std::size_t own,
   for (std::size_t k = 0; k + 5 < all.size(); k += 6)
     out[static_cast<int>(all[k])] = {all[k + 1], all[k + 2], all[k + 3], all[k + 4], all[k + 5]};
   return out;
+}
+
+// A non-finite velocity on the last process alone: every process must stop the step with the
+// same StepFailure, naming the process that failed first (the last, or one whose particles read
+// the NaN through their ghosts), instead of waiting in a collective call for it.
+int check_failure_on_one_process(Solver<2>& solver, ParticleSet<2>& ps,
+                                 const mpi_testing::World& w) {
+  if (w.rank == w.size - 1)
+    for (std::size_t i = 0; i < ps.size(); ++i)
+      if (is_fluid(ps.kind()[i])) {
+        ps.velocity()[i][0] = std::nan("");
+        break;
+      }
+  std::string message;
+  try {
+    solver.step();
+  } catch (const StepFailure& e) {
+    message = e.what();
+  }
+  std::printf("process %d: %s\n", w.rank,
+              message.empty() ? "the step went on" : ("stopped: " + message).c_str());
+  // Process 0's message, on every process.
+  int length = static_cast<int>(message.size());
+  MPI_Bcast(&length, 1, MPI_INT, 0, MPI_COMM_WORLD);
+  std::string first = w.rank == 0 ? message : std::string(static_cast<std::size_t>(length), ' ');
+  MPI_Bcast(first.data(), length, MPI_CHAR, 0, MPI_COMM_WORLD);
+  if (message.empty() || message != first || message.rfind("process ", 0) != 0 ||
+      message.find("non-finite") == std::string::npos) {
+    std::printf("FAILED: process %d did not stop with the same failure as the others\n", w.rank);
+    return 1;
+  }
+  return 0;
 }
 
 }  // namespace
@@ -141,5 +175,6 @@ int main() {
       ++failures;
     }
   }
+  failures += check_failure_on_one_process(solver, ps, world);
   return mpi_testing::exit_status(failures, world);
 }
