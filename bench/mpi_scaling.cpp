@@ -16,11 +16,9 @@
 #include <string>
 #include <vector>
 
-#include "cases/builder.hpp"
 #include "cases/params.hpp"
+#include "commands/distributed_case.hpp"
 #include "linear/amg.hpp"
-#include "neighbors/migrate.hpp"
-#include "neighbors/partition.hpp"
 #include "solver/solver.hpp"
 
 using namespace granmps;
@@ -30,20 +28,9 @@ namespace {
 template <int D>
 int bench(const CaseParams& p, int steps, int warmup, double wall_weight, int rank, int size) {
   ParticleSet<D> ps;
-  {
-    BuiltCase<D> bc = build_case<D>(p, ps);
-    Solver<D> walls(ps, bc.settings, std::move(bc.rheology));  // the tank's sites as particles
-  }
-  if (rank != 0) ps.resize(0);
-  std::vector<double> weight(ps.size());
-  for (std::size_t i = 0; i < ps.size(); ++i)
-    weight[i] = is_fluid(ps.kind()[i]) ? 1.0 : wall_weight;
-  migrate(ps, rcb_owners(ps.position(), weight, MPI_COMM_WORLD), MPI_COMM_WORLD);
-  ParticleSet<D> scratch;
-  BuiltCase<D> bc = build_case<D>(p, scratch);
-  bc.settings.tank_walls.reset();
-  Solver<D> solver(ps, bc.settings, std::move(bc.rheology));
-  solver.distribute(MPI_COMM_WORLD);
+  const std::unique_ptr<Solver<D>> split =
+      distributed_solver<D>(p, ps, wall_weight, MPI_COMM_WORLD);
+  Solver<D>& solver = *split;
   for (int k = 0; k < warmup; ++k) solver.step();
   const double halo0 = solver.halo()->seconds();
   double bytes = 0.0, ghosts = 0.0, ppe = 0.0;

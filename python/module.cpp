@@ -246,7 +246,7 @@ std::string run(const py::object& source, const py::object& set, const py::objec
         "case.name",
         dict_case_name));
   RunOptions opt = run_options(out, threads, force, quiet, verbose);
-  const std::string dir = (opt.out_dir.empty() ? default_run_dir(params) : opt.out_dir).string();
+  const std::string dir = run_directory(params, opt).string();
   run_with_hooks(opt, dir, progress, [&](const RunOptions& o) { return run_case(params, o); });
   return dir;
 }

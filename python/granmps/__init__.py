@@ -80,14 +80,14 @@ def run(case, out=None, set=None, threads=0, progress=None, force=False, quiet=F
     with a checkpoint and raises KeyboardInterrupt; granmps.restart(dir) continues it. Errors:
     CaseError (bad input), StepFailure (the last good state is written), OSError and
     RuntimeError (output)."""
-    return _finish(_core.run(_case_arg(case), set, _path_arg(out), threads, force, quiet,
-                             verbose, progress))
+    return Run(_core.run(_case_arg(case), set, _path_arg(out), threads, force, quiet, verbose,
+                         progress))
 
 
 def restart(run_dir, set=None, threads=0, progress=None, quiet=False, verbose=False):
     """Continues a run from its checkpoint, as `granmps run --restart` does (bit-identical to an
     uninterrupted run); set may change keys such as case.end_time. Returns the Run."""
-    return _finish(_core.restart(_path_arg(run_dir), set, threads, quiet, verbose, progress))
+    return Run(_core.restart(_path_arg(run_dir), set, threads, quiet, verbose, progress))
 
 
 def executable():
@@ -154,7 +154,3 @@ def _case_arg(case):
 
 def _path_arg(p):
     return None if p is None else _os.fspath(p)
-
-
-def _finish(run_dir):
-    return Run(run_dir)

@@ -82,9 +82,7 @@ class CaseRun {
         density_(bc_.settings.density),
         solver_(ps_, bc_.settings, std::move(bc_.rheology)),
         progress_(opt.quiet, info_.progress_interval),
-        dir_(resume                ? restart_dir
-             : opt.out_dir.empty() ? default_run_dir(params)
-                                   : opt.out_dir),
+        dir_(resume ? restart_dir : run_directory(params, opt)),
         threads_(omp_get_max_threads()),
         pvd_(dir_ / "frames.pvd"),
         t_ref_(info_.H0 > 0.0 ? std::sqrt(info_.H0 / info_.gravity) : 1.0),
@@ -566,6 +564,10 @@ nlohmann::json run(const CaseParams& params, const RunOptions& opt, const fs::pa
 
 fs::path default_run_dir(const CaseParams& params) {
   return fs::path("runs") / case_name(params);
+}
+
+fs::path run_directory(const CaseParams& params, const RunOptions& options) {
+  return options.out_dir.empty() ? default_run_dir(params) : options.out_dir;
 }
 
 fs::path checkpoint_file(const fs::path& run_dir) {

@@ -59,5 +59,7 @@ nlohmann::json run_case(const CaseParams& params, const RunOptions& options);
 
 // The default run directory of a case.
 std::filesystem::path default_run_dir(const CaseParams& params);
+// The directory a fresh run of the case writes: options.out_dir, else the default.
+std::filesystem::path run_directory(const CaseParams& params, const RunOptions& options);
 
 }  // namespace granmps

@@ -21,10 +21,14 @@ std::vector<int> offsets_of(const std::vector<int>& counts) {
 // Sends particle sends[k].first to process sends[k].second (sorted by process, then particle;
 // a particle may go to several) with all its fields; this process then holds, after its own
 // particles where keep_own (or instead of them), the ones received from process 0, 1, ... in
-// turn, each sender's in its order. Collective over comm.
+// turn, each sender's in its order. Collective over comm. Returns how many it sent to and
+// received from each process.
+struct ExchangeCounts {
+  std::vector<int> sent, received;
+};
 template <int D>
-void exchange(ParticleSet<D>& ps, const std::vector<std::pair<std::size_t, int>>& sends,
-              bool keep_own, MPI_Comm comm) {
+ExchangeCounts exchange(ParticleSet<D>& ps, const std::vector<std::pair<std::size_t, int>>& sends,
+                        bool keep_own, MPI_Comm comm) {
   int size = 1;
   MPI_Comm_size(comm, &size);
   // A particle's record: its scalars and vector components (doubles), and its integers.
@@ -83,6 +87,7 @@ void exchange(ParticleSet<D>& ps, const std::vector<std::pair<std::size_t, int>>
     const std::int32_t* q = receive_ints.data() + k * static_cast<std::size_t>(ints);
     for (auto& f : ps.ints()) f.data[first + k] = *q++;
   }
+  return {std::move(send_count), std::move(receive_count)};
 }
 
 }  // namespace
@@ -143,14 +148,10 @@ void Halo<D>::build(ParticleSet<D>& ps, double radius, MPI_Comm comm) {
     }
   }
   send_particles_.clear();
-  send_count_.assign(static_cast<std::size_t>(size), 0);
-  for (const auto& [i, to] : sends) {
-    send_particles_.push_back(i);
-    ++send_count_[static_cast<std::size_t>(to)];
-  }
-  receive_count_.assign(static_cast<std::size_t>(size), 0);
-  MPI_Alltoall(send_count_.data(), 1, MPI_INT, receive_count_.data(), 1, MPI_INT, comm);
-  exchange(ps, sends, true, comm);
+  for (const auto& send : sends) send_particles_.push_back(send.first);
+  ExchangeCounts counts = exchange(ps, sends, true, comm);
+  send_count_ = std::move(counts.sent);
+  receive_count_ = std::move(counts.received);
   own_ = own;
   ghosts_ = built_ = ps.size() - own;
   bytes_built_ = static_cast<double>(sends.size()) * ps.field_bytes_per_particle();

@@ -17,9 +17,8 @@
 
 #include "cases/builder.hpp"
 #include "cases/params.hpp"
+#include "commands/distributed_case.hpp"
 #include "mpi_helpers.hpp"
-#include "neighbors/migrate.hpp"
-#include "neighbors/partition.hpp"
 #include "solver/solver.hpp"
 
 using namespace granmps;
@@ -101,8 +100,7 @@ int main() {
   ParticleSet<2> whole, ps;
   BuiltCase<2> bc = build_case<2>(p, whole);
   const double spacing = bc.info.spacing;
-  SolverSettings<2> settings = bc.settings;
-  Solver<2> one(whole, settings, std::move(bc.rheology));
+  Solver<2> one(whole, bc.settings, std::move(bc.rheology));
   const double dt0 = one.dt();
   std::map<int, State> expected;
   if (world.rank == 0) {
@@ -113,24 +111,13 @@ int main() {
                                             whole.velocity()[i][0], whole.velocity()[i][1],
                                             whole.pressure()[i]};
   }
-  {
-    BuiltCase<2> again = build_case<2>(p, ps);
-    Solver<2> walls(ps, settings, std::move(again.rheology));
-  }
-  if (world.rank != 0) ps.resize(0);
-  // Split by the material's cost (the walls all around the tank would otherwise take half of
-  // it and leave the column whole on one process): the cut then runs through the column.
-  std::vector<double> weight(ps.size());
-  for (std::size_t i = 0; i < ps.size(); ++i) weight[i] = is_fluid(ps.kind()[i]) ? 1.0 : 0.01;
-  migrate(ps, rcb_owners(ps.position(), weight, MPI_COMM_WORLD), MPI_COMM_WORLD);
+  // Split by the material's cost (the walls all around the tank, weighing 0.01, would otherwise
+  // take half of it and leave the column whole on one process): the cut runs through the column.
+  const std::unique_ptr<Solver<2>> split = distributed_solver<2>(p, ps, 0.01, MPI_COMM_WORLD);
+  Solver<2>& solver = *split;
   std::size_t material = 0;
   for (auto k : ps.kind()) material += is_fluid(k) ? 1 : 0;
   std::printf("process %d: %zu particles, %zu of the material\n", world.rank, ps.size(), material);
-  ParticleSet<2> scratch;
-  BuiltCase<2> mine = build_case<2>(p, scratch);
-  settings.tank_walls.reset();  // the sites are particles already, split with the rest
-  Solver<2> solver(ps, settings, std::move(mine.rheology));
-  solver.distribute(MPI_COMM_WORLD);
   solver.set_clock(0.0, dt0, dt0);
   int ppe_iterations = 0;
   for (int k = 0; k < steps; ++k) {
