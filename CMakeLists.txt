@@ -133,6 +133,16 @@ if(GRANMPS_BUILD_TESTS)
         "PYTHONPATH=${GRANMPS_PYTHON_DIR};GRANMPS_EXE=$<TARGET_FILE:granmps>;GRANMPS_SOURCE_DIR=${CMAKE_SOURCE_DIR};OMP_NUM_THREADS=1")
     endforeach()
   endif()
+  # `mpirun -np 2 granmps run` against one process: the column, the dam break, restarts across
+  # process counts and a killed process (tests/mpi/test_distributed_runs.py, pytest).
+  if(GRANMPS_PYTHON)
+    add_test(NAME Mpi.RunsMatchOneProcess
+             COMMAND ${Python_EXECUTABLE} -m pytest -q -p no:cacheprovider
+                     ${CMAKE_SOURCE_DIR}/tests/mpi/test_distributed_runs.py
+             WORKING_DIRECTORY ${CMAKE_BINARY_DIR})
+    set_tests_properties(Mpi.RunsMatchOneProcess PROPERTIES ENVIRONMENT
+      "GRANMPS_EXE=$<TARGET_FILE:granmps>;GRANMPS_SOURCE_DIR=${CMAKE_SOURCE_DIR};MPIEXEC=${MPIEXEC_EXECUTABLE}")
+  endif()
   # The distributed step's strong-scaling bench (docs/scaling.md): mpirun -np R.
   add_executable(granmps_mpi_bench bench/mpi_scaling.cpp)
   target_link_libraries(granmps_mpi_bench PRIVATE granmps_lib ${HYPRE_LIBRARY} granmps_warnings)

@@ -6,6 +6,8 @@
 #include <cstdlib>
 #include <string>
 
+#include <mpi.h>
+
 #include "cases/builder.hpp"
 #include "cases/params.hpp"
 #include "commands/bench.hpp"
@@ -13,6 +15,7 @@
 #include "commands/piv.hpp"
 #include "commands/regime_outputs.hpp"
 #include "commands/run.hpp"
+#include "commands/run_ranks.hpp"
 #include "commands/sweep.hpp"
 #include "core/exit_codes.hpp"
 #include "io/checkpoint.hpp"
@@ -219,8 +222,22 @@ int run_command(const Cli& c) {
   return exit_ok;
 }
 
-// The chosen subcommand; its errors map to the exit codes.
+// This process's number in an MPI launch (0 without one).
+int launched_rank() {
+  for (const char* name : {"OMPI_COMM_WORLD_RANK", "PMI_RANK"})
+    if (const char* v = std::getenv(name)) return std::atoi(v);
+  return 0;
+}
+
+// The chosen subcommand; its errors map to the exit codes. Distributed (mpirun granmps run),
+// the failures of the case, the checkpoint, a step, a signal or an output reach every process
+// together (commands/run_ranks.hpp) and process 0 reports them; any other failure is this
+// process's alone: it says so and stops the launch, whose other processes would wait for it.
 int dispatch(const Cli& c) {
+  const bool reports = launched_rank() == 0;
+  const auto report = [&](const std::string& line) {
+    if (reports) fmt::print(stderr, "{}\n", line);
+  };
   try {
     if (*c.check) return check(c.case_file, c.sets);
     if (*c.run) return run_command(c);
@@ -238,21 +255,29 @@ int dispatch(const Cli& c) {
       return exit_ok;
     }
   } catch (const CaseError& e) {
-    fmt::print(stderr, "granmps: error: {}\n", e.what());
+    report(fmt::format("granmps: error: {}", e.what()));
     return exit_bad_case;
   } catch (const PivError& e) {
-    fmt::print(stderr, "granmps: error: {}\n", e.what());
+    report(fmt::format("granmps: error: {}", e.what()));
     return exit_bad_case;
   } catch (const RunInterrupted& e) {
-    fmt::print(stderr, "granmps: {}\n", e.what());
+    report(fmt::format("granmps: {}", e.what()));
     return exit_interrupted;
   } catch (const CheckpointError& e) {
-    fmt::print(stderr, "granmps: error: {}\n", e.what());
+    report(fmt::format("granmps: error: {}", e.what()));
     return exit_bad_case;
   } catch (const StepFailure& e) {
-    fmt::print(stderr, "granmps: simulation failed: {}\n", e.what());
+    report(fmt::format("granmps: simulation failed: {}", e.what()));
     return exit_numerical;
+  } catch (const SharedFailure& e) {
+    report(fmt::format("granmps: error: {}", e.what()));
+    return exit_io;
   } catch (const std::exception& e) {
+    if (launched_ranks() > 1) {
+      fmt::print(stderr, "granmps: error on process {} of {}: {}; stopping every process\n",
+                 launched_rank(), launched_ranks(), e.what());
+      MPI_Abort(MPI_COMM_WORLD, exit_io);
+    }
     fmt::print(stderr, "granmps: error: {}\n", e.what());
     return exit_io;
   }
@@ -281,14 +306,19 @@ int main(int argc, char** argv) {
   } catch (const CLI::ParseError& e) {
     return app.exit(e) == 0 ? exit_ok : exit_usage;
   }
-  // Each rank would run the whole command and write the same files.
+  // `run` splits a case among the processes of an MPI launch; every other command would run
+  // whole in each of them and write the same files.
   if (const int ranks = launched_ranks(); ranks > 1) {
-    fmt::print(stderr,
-               "granmps: error: started as one of {} MPI processes (mpirun -np {}); granmps "
-               "runs as one process, and {} copies would write the same run directory: run it "
-               "without mpirun (or with -np 1) and give it threads with --threads N\n",
-               ranks, ranks, ranks);
-    return exit_usage;
+    if (!*cli.run) {
+      if (launched_rank() == 0)
+        fmt::print(stderr,
+                   "granmps: error: started as one of {} MPI processes (mpirun -np {}); only "
+                   "`granmps run` runs distributed: run this command without mpirun (or with "
+                   "-np 1) and give it threads with --threads N\n",
+                   ranks, ranks);
+      return exit_usage;
+    }
+    start_launched_mpi();
   }
   return dispatch(cli);
 }

@@ -34,16 +34,18 @@ TEST(Commands, EveryCommandHasHelp) {
 
 // Under mpirun -np 2 each process would run the whole case into the same run directory: the
 // command refuses before it writes anything (the environment of an Open MPI and an MPICH launch).
-TEST(Commands, RefusesToRunAsSeveralMpiProcesses) {
+// Under mpirun only `run` is distributed (tests/mpi/test_distributed_runs.py runs it); any other
+// command would run whole in every process, and refuses before it writes anything.
+TEST(Commands, OnlyRunRunsAsSeveralMpiProcesses) {
   const fs::path dir = fs::temp_directory_path() / fmt::format("granmps_cmd_mpi_{}", ::getpid());
   fs::remove_all(dir);
   for (const char* env : {"OMPI_COMM_WORLD_SIZE=2", "PMI_SIZE=2"}) {
-    const auto [rc, out] = shell(fmt::format(
-        "{} {} run {}/cases/hydrostatic.toml --out {} --set numerics.spacing=0.05 --set "
-        "case.end_time=0.01 --quiet",
-        env, kExe.string(), kSourceDir.string(), dir.string()));
+    const auto [rc, out] = shell(
+        fmt::format("{} {} sweep {}/cases/hydrostatic.toml --out {} --vary case.end_time=0.01,0.02",
+                    env, kExe.string(), kSourceDir.string(), dir.string()));
     EXPECT_EQ(rc, 1) << env << ": " << out;
     EXPECT_NE(out.find("2 MPI processes"), std::string::npos) << out;
+    EXPECT_NE(out.find("only `granmps run` runs distributed"), std::string::npos) << out;
     EXPECT_FALSE(fs::exists(dir)) << env;
   }
   // One rank is a plain run.

@@ -9,7 +9,8 @@
 
 namespace granmps {
 
-Progress::Progress(bool quiet, double interval) : quiet_(quiet), interval_(interval) {
+Progress::Progress(bool quiet, double interval, bool muted)
+    : quiet_(quiet || muted), muted_(muted), interval_(interval) {
   tty_ = ::isatty(STDERR_FILENO) == 1;
 }
 
@@ -18,6 +19,7 @@ void Progress::say(const std::string& line) {
 }
 
 void Progress::warn(const std::string& line) {
+  if (muted_) return;
   if (bar_shown_) fmt::print(stderr, "\n");
   bar_shown_ = false;
   fmt::print(stderr, "{}\n", line);

@@ -14,8 +14,9 @@ inline double seconds_since(Clock::time_point t0) {
 
 class Progress {
  public:
-  // interval: wall s between the plain lines written when stderr is not a terminal.
-  Progress(bool quiet, double interval);
+  // interval: wall s between the plain lines written when stderr is not a terminal. muted: no
+  // line at all, warnings neither (a distributed run's processes but the writing one).
+  Progress(bool quiet, double interval, bool muted = false);
   // A line, unless quiet.
   void say(const std::string& line);
   // Printed even with --quiet: something the user must know about (a retried step).
@@ -27,7 +28,7 @@ class Progress {
 
  private:
   static std::string eta_text(double seconds);
-  bool quiet_, tty_ = false, bar_shown_ = false;
+  bool quiet_, muted_, tty_ = false, bar_shown_ = false;
   double interval_;
   Clock::time_point last_ = Clock::now();
 };

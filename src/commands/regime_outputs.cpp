@@ -33,15 +33,16 @@ CsvWriter open_series(const std::filesystem::path& file, int dimension,
 template <int D>
 RegimeOutputs<D>::RegimeOutputs(const CaseInfo& info, const Vec<D>& gravity, double density,
                                 const std::filesystem::path& run_dir,
-                                std::optional<std::size_t> keep_rows)
+                                std::optional<std::size_t> keep_rows, bool writes)
     : info_(info),
       gravity_(gravity),
       density_(density),
       t_ref_(info.H0 > 0.0 ? std::sqrt(info.H0 / info.gravity) : 1.0),
       thresholds_(thresholds_of(info)),
       dir_(run_dir),
-      csv_(open_series(run_dir / "regimes.csv", D, keep_rows)),
       fresh_(!keep_rows) {
+  if (!writes) return;
+  csv_.emplace(open_series(run_dir / "regimes.csv", D, keep_rows));
   std::filesystem::create_directories(dir_ / "interface");
 }
 
@@ -59,7 +60,7 @@ void RegimeOutputs<D>::classify(ParticleSet<D>& ps) const {
 
 template <int D>
 void RegimeOutputs<D>::row(const ParticleSet<D>& ps, double time) {
-  csv_.row(regime_row(time, t_star(time), region_stats(ps, info_.spacing)));
+  csv_->row(regime_row(time, t_star(time), region_stats(ps, info_.spacing)));
 }
 
 template <int D>

@@ -15,9 +15,11 @@ namespace granmps {
 template <int D>
 class RegimeOutputs {
  public:
-  // Opens regimes.csv, or continues it after keep_rows rows (a restarted run).
+  // Opens regimes.csv, or continues it after keep_rows rows (a restarted run). writes = false:
+  // no file (a distributed run's processes but the writing one, which only advance()).
   RegimeOutputs(const CaseInfo& info, const Vec<D>& gravity, double density,
-                const std::filesystem::path& run_dir, std::optional<std::size_t> keep_rows);
+                const std::filesystem::path& run_dir, std::optional<std::size_t> keep_rows,
+                bool writes = true);
 
   // Registers the averages that the classification reads, before a checkpoint is loaded.
   static void register_fields(ParticleSet<D>& particles) { register_regime_averages(particles); }
@@ -40,7 +42,7 @@ class RegimeOutputs {
   double density_, t_ref_;
   RegimeThresholds thresholds_;
   std::filesystem::path dir_;
-  CsvWriter csv_;
+  std::optional<CsvWriter> csv_;
   bool fresh_;  // no step averaged yet (a run from its start)
 };
 

@@ -3,9 +3,7 @@
 #include <fmt/format.h>
 #include <omp.h>
 
-#include <atomic>
 #include <cmath>
-#include <csignal>
 #include <optional>
 
 #include "analysis/grid_output.hpp"
@@ -14,7 +12,9 @@
 #include "cases/builder.hpp"
 #include "commands/progress.hpp"
 #include "commands/regime_outputs.hpp"
+#include "commands/run_ranks.hpp"
 #include "commands/run_state.hpp"
+#include "commands/stop_signal.hpp"
 #include "io/atomic_file.hpp"
 #include "io/checkpoint.hpp"
 #include "io/csv.hpp"
@@ -33,43 +33,10 @@ std::string case_name(const CaseParams& p) {
   return fs::path(p.file).stem().string();
 }
 
-// SIGINT and SIGTERM only raise a flag: the run finishes its step, writes a checkpoint and its
-// outputs, and exits with exit_interrupted. A second signal falls back to the default action.
-std::atomic<int> stop_signal{0};
-
-extern "C" void request_stop(int sig) {
-  stop_signal.store(sig);
-}
-
-class StopSignalGuard {
- public:
-  explicit StopSignalGuard(bool catch_signals) : active_(catch_signals) {
-    stop_signal.store(0);
-    if (!active_) return;
-    struct sigaction sa {};
-    sa.sa_handler = request_stop;
-    sigemptyset(&sa.sa_mask);
-    sa.sa_flags = SA_RESETHAND;
-    sigaction(SIGINT, &sa, &old_int_);
-    sigaction(SIGTERM, &sa, &old_term_);
-  }
-  ~StopSignalGuard() {
-    if (!active_) return;
-    sigaction(SIGINT, &old_int_, nullptr);
-    sigaction(SIGTERM, &old_term_, nullptr);
-  }
-  StopSignalGuard(const StopSignalGuard&) = delete;
-  StopSignalGuard& operator=(const StopSignalGuard&) = delete;
-
- private:
-  bool active_;
-  struct sigaction old_int_ {};
-  struct sigaction old_term_ {};
-};
-
 // One run of a case, from its set-up (a fresh start, a settled column, or a checkpoint) through
 // the time loop (steps with their retries, then the outputs due) to the summary. The members are
-// the run's state; their order is the order of the set-up.
+// the run's state; their order is the order of the set-up. Distributed (run_ranks.hpp), every
+// process steps its share and process 0 writes the outputs from the whole state.
 template <int D>
 class CaseRun {
  public:
@@ -80,18 +47,20 @@ class CaseRun {
         bc_(build_case<D>(params, ps_)),
         info_(bc_.info),
         density_(bc_.settings.density),
-        solver_(ps_, bc_.settings, std::move(bc_.rheology)),
-        progress_(opt.quiet, info_.progress_interval),
+        solver_(ps_, for_processes(bc_.settings), std::move(bc_.rheology)),
+        progress_(opt.quiet, info_.progress_interval, !ranks_.root()),
         dir_(resume ? restart_dir : run_directory(params, opt)),
         threads_(omp_get_max_threads()),
         pvd_(dir_ / "frames.pvd"),
         t_ref_(info_.H0 > 0.0 ? std::sqrt(info_.H0 / info_.gravity) : 1.0),
         grid_(case_grid_series<D>(params, info_, ps_, density_, bc_.settings.domain.periodic[0],
                                   dir_)) {
-    if (!resume) create_run_directory();
-    progress_.say(fmt::format("granmps: {} ({}D, {} particles, l0 = {} m, {} thread{}) -> {}",
-                              info_.name, D, ps_.size(), info_.spacing, threads_,
-                              threads_ == 1 ? "" : "s", dir_.string()));
+    if (!resume) ranks_.on_root([&] { create_run_directory(); });
+    progress_.say(fmt::format(
+        "granmps: {} ({}D, {} particles, l0 = {} m, {}{} thread{}) -> {}", info_.name, D,
+        ps_.size(), info_.spacing,
+        ranks_.distributed() ? fmt::format("{} processes x ", ranks_.size()) : std::string(),
+        threads_, threads_ == 1 ? "" : "s", dir_.string()));
     if (front_below_spacing())
       progress_.warn(fmt::format(
           "the front thickness h_f = {:.4g} m is below the spacing l0 = {:.4g} m: the front is "
@@ -103,19 +72,31 @@ class CaseRun {
         progress_.warn(w);
     st_.next_output = info_.output_interval;
     if (info_.regimes) RegimeOutputs<D>::register_fields(ps_);
-    if (resume)
-      continue_from(*resume);
-    else if (info_.settle)
-      settle();
-    for (auto k : ps_.kind()) fluid_ += is_fluid(k) ? 1 : 0;
-    open_outputs(resume);
-    fm_ = measure_flow(ps_, info_, density_);
-    if (!resume) {
-      solver_.refresh_diagnostics();
-      if (regimes_) regimes_->classify(ps_);
-      write_frame();
-      record(solver_.dt());
+    if (resume) continue_from(*resume);
+    if (ranks_.distributed()) start_processes(resume != nullptr);
+    if (!resume && info_.settle) settle();
+    std::vector<double> fluid = {0.0};
+    for (auto k : ps_.kind()) fluid[0] += is_fluid(k) ? 1 : 0;
+    ranks_.sum(fluid);
+    fluid_ = static_cast<std::size_t>(fluid[0]);
+    ranks_.on_root([&] { open_outputs(resume); });
+    if (info_.regimes && !ranks_.root())  // the averages of its particles, no file
+      regimes_.emplace(info_, bc_.settings.gravity, density_, dir_,
+                       resume ? std::optional<std::size_t>(st_.series_rows) : std::nullopt, false);
+    if (!resume) solver_.refresh_diagnostics();
+    stats_ = ranks_.summed(solver_.last_stats());
+    ParticleSet<D>& all = ranks_.whole(ps_, !resume);
+    ranks_.on_root([&] {
+      fm_ = measure_flow(all, info_, density_);
+      if (resume) return;
+      if (regimes_) regimes_->classify(all);
+      write_frame(all);
+      record(all, solver_.dt());
       st_.stop.add(0.0, fm_.kinetic_energy);
+    });
+    if (!resume) {
+      ++st_.frame;
+      ++st_.series_rows;
     }
     // The steps' clock (loop_wall_seconds, particle-steps per second) starts here. The set-up
     // and the state at t = 0 (its first neighbour search, which sorts the particles and touches
@@ -132,23 +113,22 @@ class CaseRun {
   // checkpoint and summary.json. Returns the summary; throws StepFailure or RunInterrupted.
   nlohmann::json run() {
     while (solver_.time() < info_.end_time - 1e-12) {
+      if (ranks_.rebalance(ps_)) verbose(fmt::format("new split at t = {} s", solver_.time()));
       bool lands = false;
       double dt = landing_dt(lands);
       if (!step_with_retries(dt, lands)) break;
       count_step();
       write_outputs(dt);
-      if (stop_signal.load() != 0) break;
+      if (ranks_.any(stop_signal_received() != 0)) break;
       const double el = seconds_since(loop0_);
-      if (opt_.after_step &&
-          !opt_.after_step(StepReport{solver_.time(), info_.end_time, dt, st_.steps,
-                                      solver_.last_stats().ppe_iterations, el})) {
+      if (opt_.after_step && !opt_.after_step(StepReport{solver_.time(), info_.end_time, dt,
+                                                         st_.steps, stats_.ppe_iterations, el})) {
         stopped_by_caller_ = true;
         break;
       }
       const double frac = solver_.time() / info_.end_time;
       progress_.update(solver_.time(), info_.end_time, dt, steps_here_ / std::max(el, 1e-9),
-                       solver_.last_stats().ppe_iterations,
-                       frac > 0.0 ? el * (1.0 - frac) / frac : 0.0);
+                       stats_.ppe_iterations, frac > 0.0 ? el * (1.0 - frac) / frac : 0.0);
     }
     return finish();
   }
@@ -156,6 +136,22 @@ class CaseRun {
  private:
   void verbose(const std::string& line) {
     if (opt_.verbose) progress_.say(line);
+  }
+
+  // Distributed, every tank site is a particle, split among the processes with the rest.
+  SolverSettings<D> for_processes(SolverSettings<D> s) const {
+    if (ranks_.distributed()) s.all_wall_sites = true;
+    return s;
+  }
+
+  // Splits the particles (built, or read from a checkpoint, on every process) among the
+  // processes and has the solver step its share, at the clock it had.
+  void start_processes(bool resumed) {
+    const double t = solver_.time(), dt = solver_.dt(), limit = solver_.step_limit();
+    if (resumed) solver_.update_walls();  // a one-process checkpoint holds the walls it reached
+    ranks_.split(ps_);
+    solver_.distribute(ranks_.comm());
+    if (resumed) solver_.set_clock(t, dt, limit);
   }
 
   void create_run_directory() {
@@ -209,6 +205,7 @@ class CaseRun {
     if (info_.regimes)
       regimes_.emplace(info_, bc_.settings.gravity, density_, dir_,
                        resume ? std::optional<std::size_t>(st_.series_rows) : std::nullopt);
+    ranks_.open_balance(dir_ / "balance.csv", resume != nullptr, solver_.time());
   }
 
   bool column() const { return info_.type == "column"; }
@@ -271,7 +268,8 @@ class CaseRun {
 
   // The counters and the flow measures after a step.
   void count_step() {
-    const StepStats& s = solver_.last_stats();
+    stats_ = ranks_.summed(solver_.last_stats());
+    const StepStats& s = stats_;
     ++st_.steps;
     ++steps_here_;
     st_.ppe_iterations += s.ppe_iterations;
@@ -289,57 +287,69 @@ class CaseRun {
                       solver_.time(), s.escaped, s.escaped == 1 ? "" : "s",
                       s.escaped == 1 ? "was" : "were", st_.escaped));
     }
-    fm_ = measure_flow(ps_, info_, density_);
-    st_.stop.add(solver_.time(), fm_.kinetic_energy);
   }
 
-  // What is due after a step of dt: a row of the time series, profiles, a frame, a checkpoint.
+  // What is due after a step of dt: the flow measures, a row of the time series, profiles, a
+  // frame, a checkpoint; distributed, the writing process measures and writes them from the
+  // whole state (with the walls where a frame, a profile or a checkpoint reads them).
   void write_outputs(double dt) {
     const auto output0 = Clock::now();
-    if (grid_) grid_->after_step(ps_, solver_.time(), dt, st_.next_output);
+    const double t = solver_.time();
     const bool row_due = static_cast<long>(st_.steps) % info_.timeseries_every == 0;
     const bool profile_due =
         static_cast<std::size_t>(st_.next_profile) < info_.profile_times.size() &&
-        solver_.time() >= info_.profile_times[static_cast<std::size_t>(st_.next_profile)] - 1e-12;
-    const bool frame_due = solver_.time() >= st_.next_output - 1e-12;
+        t >= info_.profile_times[static_cast<std::size_t>(st_.next_profile)] - 1e-12;
+    const bool frame_due = t >= st_.next_output - 1e-12;
+    const bool checkpoint_due =
+        ranks_.from_root((info_.checkpoint_every > 0 &&
+                          static_cast<long>(st_.steps) % info_.checkpoint_every == 0) ||
+                         (info_.checkpoint_wall_interval > 0.0 &&
+                          seconds_since(last_checkpoint_) >= info_.checkpoint_wall_interval));
     if (regimes_) regimes_->advance(ps_, dt);
-    if (regimes_ && (row_due || profile_due || frame_due)) regimes_->classify(ps_);
-    if (row_due) record(dt);
-    if (profile_due) {
-      write_profiles(ps_, info_, solver_.time(), dir_);
-      if (regimes_) regimes_->fits(ps_, solver_.time());
-      ++st_.next_profile;
+    ParticleSet<D>& all = ranks_.whole(ps_, frame_due || profile_due || checkpoint_due);
+    ranks_.on_root([&] {
+      fm_ = measure_flow(all, info_, density_);
+      st_.stop.add(t, fm_.kinetic_energy);
+      if (grid_) grid_->after_step(all, t, dt, st_.next_output);
+      if (regimes_ && (row_due || profile_due || frame_due)) regimes_->classify(all);
+      if (row_due) record(all, dt);
+      if (profile_due) {
+        write_profiles(all, info_, t, dir_);
+        if (regimes_) regimes_->fits(all, t);
+      }
+      if (frame_due) write_frame(all);
+    });
+    if (row_due) {
+      ++st_.series_rows;
+      ranks_.record_balance(ps_, solver_.time(), solver_.time() / t_ref_);
     }
+    if (profile_due) ++st_.next_profile;
     if (frame_due) {
-      write_frame();
+      ++st_.frame;
       st_.next_output += info_.output_interval;
     }
-    if ((info_.checkpoint_every > 0 &&
-         static_cast<long>(st_.steps) % info_.checkpoint_every == 0) ||
-        (info_.checkpoint_wall_interval > 0.0 &&
-         seconds_since(last_checkpoint_) >= info_.checkpoint_wall_interval))
-      save_checkpoint();
+    if (checkpoint_due) save_checkpoint(all);
     st_.phase_seconds[phase_count] += seconds_since(output0);
   }
 
-  void write_frame() {
+  // The frame st_.frame of the whole state (the caller counts it).
+  void write_frame(const ParticleSet<D>& all) {
     if (column())
-      write_surface(ps_, info_, solver_.time(),
+      write_surface(all, info_, solver_.time(),
                     dir_ / fmt::format("surface/h_{:05d}.csv", st_.frame));
-    if (regimes_) regimes_->interface(ps_, solver_.time(), st_.frame);
+    if (regimes_) regimes_->interface(all, solver_.time(), st_.frame);
     if (info_.write_vtu) {
       const std::string name = fmt::format("frames/frame_{:05d}.vtu", st_.frame);
-      write_vtu(dir_ / name, ps_, solver_.time());
+      write_vtu(dir_ / name, all, solver_.time());
       pvd_.add(solver_.time(), name);
     }
-    if (grid_) grid_->write_frame(ps_, solver_.time(), st_.frame);
+    if (grid_) grid_->write_frame(all, solver_.time(), st_.frame);
     verbose(fmt::format("frame {} at t = {} s", st_.frame, solver_.time()));
-    ++st_.frame;
   }
 
-  // A row of the time series after a step of dt_used.
-  void record(double dt_used) {
-    const StepStats& s = solver_.last_stats();
+  // A row of the time series of the whole state after a step of dt_used (the caller counts it).
+  void record(const ParticleSet<D>& all, double dt_used) {
+    const StepStats& s = stats_;
     std::vector<double> row = {solver_.time(), solver_.time() / t_ref_,
                                dt_used,        double(s.ppe_iterations),
                                s.ppe_residual, double(s.viscosity_iterations),
@@ -350,11 +360,18 @@ class CaseRun {
       row.insert(row.end(), {fm_.front_mid, fm_.front_wall, fm_.height_mid, fm_.height_wall});
     if (info_.cylinder) row.push_back(fm_.front_spread);
     series_->row(row);
-    if (regimes_) regimes_->row(ps_, solver_.time());
-    ++st_.series_rows;
+    if (regimes_) regimes_->row(all, solver_.time());
   }
 
-  void save_checkpoint() {
+  // The checkpoint of the whole state (with its walls), written by process 0: a run restarts
+  // from it on any number of processes.
+  void save_checkpoint(const ParticleSet<D>& all) {
+    ranks_.on_root([&] { write_checkpoint_of(all); });
+    last_checkpoint_ = Clock::now();
+    verbose(fmt::format("checkpoint at t = {} s", solver_.time()));
+  }
+
+  void write_checkpoint_of(const ParticleSet<D>& all) {
     Checkpoint c;  // the run's state; the particle fields are streamed from ps_
     c.reals["solver/time"] = {solver_.time()};
     c.reals["solver/dt"] = {solver_.dt()};
@@ -368,38 +385,43 @@ class CaseRun {
     c.texts["case/file"] = params_.file;
     c.texts["case/resolved"] = params_.to_toml();
     if (grid_) grid_->store(c);
-    write_checkpoint(checkpoint_file(dir_), c, ps_);
-    last_checkpoint_ = Clock::now();
-    verbose(fmt::format("checkpoint at t = {} s", solver_.time()));
+    write_checkpoint(checkpoint_file(dir_), c, all);
   }
 
   // The final checkpoint (the end, the signal, or the last good state before a failure), the
   // failed state's frame, summary.json and the closing line.
   nlohmann::json finish() {
     progress_.finish();
-    const int signal = stop_signal.load();
+    // Distributed, a signal that reached any process stops them all.
+    const int signal = ranks_.any(stop_signal_received() != 0)
+                           ? (stop_signal_received() != 0 ? stop_signal_received() : SIGTERM)
+                           : 0;
     const bool interrupted = signal != 0 || stopped_by_caller_;
     // The loop ends before the final checkpoint, as it starts after the state at t = 0: the
     // checkpoint's time (final_checkpoint_seconds) is in wall_seconds.
     const double loop_seconds = st_.loop_seconds + seconds_since(loop0_);
     const auto final_checkpoint0 = Clock::now();
-    save_checkpoint();
+    const std::size_t particles = save_final_checkpoint();
     const double final_checkpoint_seconds = seconds_since(final_checkpoint0);
     if (!failure_.empty()) {
       // The backup restored the state only: the number density, rheology and diagnostics are
       // computed again at it, so that the frame shows them for the same particles.
       solver_.refresh_diagnostics();
-      write_vtu(dir_ / "failed_state.vtu", ps_, solver_.time());
+      const ParticleSet<D>& all = ranks_.whole(ps_, true);
+      ranks_.on_root([&] { write_vtu(dir_ / "failed_state.vtu", all, solver_.time()); });
     }
     const double wall = st_.wall_seconds + seconds_since(wall0_);
-    const nlohmann::json j = summary(interrupted, wall, loop_seconds, final_checkpoint_seconds);
-    write_text_atomically(dir_ / "summary.json", j.dump(2) + "\n");
+    nlohmann::json j;
+    ranks_.on_root([&] {
+      j = summary(interrupted, particles, wall, loop_seconds, final_checkpoint_seconds);
+      write_text_atomically(dir_ / "summary.json", j.dump(2) + "\n");
+    });
     progress_.say(fmt::format("{} after {:.0f} steps, t = {:.4f} s, {:.1f} s wall; summary in {}",
                               !failure_.empty() ? "FAILED"
                               : interrupted     ? "INTERRUPTED"
                                                 : "done",
                               st_.steps, solver_.time(), wall, (dir_ / "summary.json").string()));
-    if (column())
+    if (column() && ranks_.root())
       progress_.say(fmt::format(
           "runout {} = {:.3f} ({} where the surface is {:.4g} m high), tip {:.3f}; "
           "H_inf/{} = {:.3f}; stop at t/sqrt(H0/g) = {}",
@@ -422,8 +444,15 @@ class CaseRun {
     return j;
   }
 
+  // The final checkpoint; returns the particles of the whole state.
+  std::size_t save_final_checkpoint() {
+    const ParticleSet<D>& all = ranks_.whole(ps_, true);
+    save_checkpoint(all);
+    return all.size();
+  }
+
   // summary.json's content.
-  nlohmann::json summary(bool interrupted, double wall, double loop_seconds,
+  nlohmann::json summary(bool interrupted, std::size_t particles, double wall, double loop_seconds,
                          double final_checkpoint_seconds) const {
     nlohmann::json j;
     j["case"] = info_.name;
@@ -432,7 +461,7 @@ class CaseRun {
     j["dimension"] = D;
     j["status"] = !failure_.empty() ? "failed" : interrupted ? "interrupted" : "completed";
     if (!failure_.empty()) j["failure"] = failure_;
-    j["particles"] = ps_.size();
+    j["particles"] = particles;
     j["fluid_particles"] = fluid_;
     j["spacing_m"] = info_.spacing;
     j["density_relaxation_time_s"] = bc_.settings.density_relaxation_time;
@@ -443,7 +472,15 @@ class CaseRun {
     j["steps"] = st_.steps;
     j["retried_steps"] = st_.retried_steps;
     j["escaped_particles"] = st_.escaped;
-    j["threads"] = threads_;
+    j["threads"] = threads_;  // of each process
+    if (ranks_.distributed()) {
+      j["processes"] = ranks_.size();
+      j["balance"] = {{"material_largest_over_mean_max", ranks_.largest_imbalance()},
+                      {"splits", ranks_.splits()},
+                      {"definition",
+                       "the largest process's material particles over the mean, the most at "
+                       "any time-series row; splits: by Zoltan's RCB, the first included"}};
+    }
     j["simulated_seconds"] = solver_.time();
     j["wall_seconds"] = wall;
     j["loop_wall_seconds"] = loop_seconds;
@@ -466,61 +503,9 @@ class CaseRun {
     phases["output"] = st_.phase_seconds[phase_count];
     phases["step_backup"] = st_.phase_seconds[phase_count + 1];
     j["phase_wall_seconds"] = phases;
-    j["front_m"] = fm_.front;
-    j["tip_m"] = fm_.tip;
-    if (info_.front_thickness > 0.0) {
-      j["front_thickness_m"] = info_.front_thickness;
-      j["front_definition"] =
-          "front_m: the furthest point where the surface h(x) is at least front_thickness_m "
-          "high; tip_m: the leading edge of the deposit's furthest particle (docs/method.md, "
-          "Quantities)";
-      j["front_interpolated_below_spacing"] = front_below_spacing();
-    }
-    j["height_m"] = fm_.height;
-    if (info_.cylinder) {
-      j["shape"] = "cylinder";
-      j["quarter"] = info_.quarter;
-      j["R0_m"] = info_.L0;
-      j["front_spread_m"] = fm_.front_spread;
-      j["cylinder_definition"] =
-          "front_m: the front radius from the axis, the mean over the azimuthal sectors of "
-          "their fronts (front_spread_m: their standard deviation); runout = (R_inf - R0)/R0; "
-          "height_m on the axis (docs/method.md, Quantities)";
-    }
-    if (across_width()) {
-      j["width_m"] = info_.width;
-      j["front_mid_m"] = fm_.front_mid;
-      j["front_wall_m"] = fm_.front_wall;
-      j["height_mid_m"] = fm_.height_mid;
-      j["height_wall_m"] = fm_.height_wall;
-      j["across_width_definition"] =
-          "3D: front_m and height_m are those of the surface averaged over strips one spacing "
-          "wide across the width; _mid_m in the middle strip, _wall_m in the strips beside the "
-          "side walls (docs/method.md, Quantities)";
-    }
-    j["kinetic_energy"] = fm_.kinetic_energy;
-    j["kinetic_energy_unit"] = D == 2 ? "J/m" : "J";
-    j["max_speed_m_s"] = fm_.max_speed;
+    add_flow_summary(info_, D, fm_, st_.stop, j);
     j["frames"] = st_.frame;
     if (grid_) grid_->summarize(j);
-    if (info_.type == "tank") {
-      j["column_width_m"] = info_.L0;
-      j["column_height_m"] = info_.H0;
-    }
-    if (column()) {
-      j["aspect_ratio"] = info_.aspect_ratio;
-      j["L0_m"] = info_.L0;
-      j["H0_m"] = info_.H0;
-      j["symmetric"] = info_.symmetric;
-      j["runout"] = (fm_.front - info_.L0) / info_.L0;
-      j["tip_runout"] = (fm_.tip - info_.L0) / info_.L0;
-      j["final_height_m"] = fm_.height;
-      j["final_height_over_L0"] = fm_.height / info_.L0;
-      const double ts = st_.stop.stop;
-      j["stop_time_s"] = std::isnan(ts) ? nlohmann::json(nullptr) : nlohmann::json(ts);
-      j["stop_time_star"] = std::isnan(ts) ? nlohmann::json(nullptr) : nlohmann::json(ts / t_ref_);
-      j["time_unit_s"] = t_ref_;
-    }
     return j;
   }
 
@@ -528,7 +513,8 @@ class CaseRun {
   const RunOptions& opt_;
   const Clock::time_point wall0_ = Clock::now();
   const StopSignalGuard signals_{opt_.catch_signals};
-  ParticleSet<D> ps_;
+  RunRanks<D> ranks_{launched_comm()};
+  ParticleSet<D> ps_;  // this process's share: all of them on one
   BuiltCase<D> bc_;
   const CaseInfo info_;
   const double density_;
@@ -544,7 +530,8 @@ class CaseRun {
   std::size_t fluid_ = 0;
   std::optional<CsvWriter> series_;
   std::optional<RegimeOutputs<D>> regimes_;  // a mu(I) material's flow regimes
-  FlowMeasures fm_;
+  FlowMeasures fm_;                          // of the whole state (on the writing process)
+  StepStats stats_;                          // of the last step, summed over the processes
   Clock::time_point loop0_, last_checkpoint_;
   double startup_seconds_ = 0.0;
   long steps_here_ = 0;             // steps of this invocation (the progress line's speed)
@@ -589,7 +576,11 @@ nlohmann::json restart_run(const fs::path& run_dir, const std::vector<std::strin
   // for; the original file name keeps the derived case name and the summary the same.
   params.file = c.text("case/file");
   // The recorded case.toml stays as it is unless overrides (a later end time) change the case.
-  if (!overrides.empty()) write_text_atomically(run_dir / "case.toml", params.to_toml());
+  // (by process 0 alone where distributed).
+  int rank = 0;
+  if (const MPI_Comm comm = launched_comm(); comm != MPI_COMM_NULL) MPI_Comm_rank(comm, &rank);
+  if (!overrides.empty() && rank == 0)
+    write_text_atomically(run_dir / "case.toml", params.to_toml());
   return params.integer("case.dimension") == 3 ? run<3>(params, options, run_dir, &c)
                                                : run<2>(params, options, run_dir, &c);
 }

@@ -106,4 +106,63 @@ std::vector<std::string> series_columns(bool across_width, bool cylinder) {
   return columns;
 }
 
+void add_flow_summary(const CaseInfo& info, int dimension, const FlowMeasures& fm,
+                      const StopTime& stop, nlohmann::json& j) {
+  const double t_ref = info.H0 > 0.0 ? std::sqrt(info.H0 / info.gravity) : 1.0;
+  j["front_m"] = fm.front;
+  j["tip_m"] = fm.tip;
+  if (info.front_thickness > 0.0) {
+    j["front_thickness_m"] = info.front_thickness;
+    j["front_definition"] =
+        "front_m: the furthest point where the surface h(x) is at least front_thickness_m "
+        "high; tip_m: the leading edge of the deposit's furthest particle (docs/method.md, "
+        "Quantities)";
+    j["front_interpolated_below_spacing"] =
+        info.front_thickness > 0.0 && info.front_thickness < info.spacing;
+  }
+  j["height_m"] = fm.height;
+  if (info.cylinder) {
+    j["shape"] = "cylinder";
+    j["quarter"] = info.quarter;
+    j["R0_m"] = info.L0;
+    j["front_spread_m"] = fm.front_spread;
+    j["cylinder_definition"] =
+        "front_m: the front radius from the axis, the mean over the azimuthal sectors of "
+        "their fronts (front_spread_m: their standard deviation); runout = (R_inf - R0)/R0; "
+        "height_m on the axis (docs/method.md, Quantities)";
+  }
+  if (dimension == 3 && info.width > 0.0 && !info.cylinder) {
+    j["width_m"] = info.width;
+    j["front_mid_m"] = fm.front_mid;
+    j["front_wall_m"] = fm.front_wall;
+    j["height_mid_m"] = fm.height_mid;
+    j["height_wall_m"] = fm.height_wall;
+    j["across_width_definition"] =
+        "3D: front_m and height_m are those of the surface averaged over strips one spacing "
+        "wide across the width; _mid_m in the middle strip, _wall_m in the strips beside the "
+        "side walls (docs/method.md, Quantities)";
+  }
+  j["kinetic_energy"] = fm.kinetic_energy;
+  j["kinetic_energy_unit"] = dimension == 2 ? "J/m" : "J";
+  j["max_speed_m_s"] = fm.max_speed;
+  if (info.type == "tank") {
+    j["column_width_m"] = info.L0;
+    j["column_height_m"] = info.H0;
+  }
+  if (info.type == "column") {
+    j["aspect_ratio"] = info.aspect_ratio;
+    j["L0_m"] = info.L0;
+    j["H0_m"] = info.H0;
+    j["symmetric"] = info.symmetric;
+    j["runout"] = (fm.front - info.L0) / info.L0;
+    j["tip_runout"] = (fm.tip - info.L0) / info.L0;
+    j["final_height_m"] = fm.height;
+    j["final_height_over_L0"] = fm.height / info.L0;
+    const double ts = stop.stop;
+    j["stop_time_s"] = std::isnan(ts) ? nlohmann::json(nullptr) : nlohmann::json(ts);
+    j["stop_time_star"] = std::isnan(ts) ? nlohmann::json(nullptr) : nlohmann::json(ts / t_ref);
+    j["time_unit_s"] = t_ref;
+  }
+}
+
 }  // namespace granmps

@@ -8,6 +8,8 @@
 #include <string>
 #include <vector>
 
+#include "analysis/measures.hpp"
+#include "cases/builder.hpp"
 #include "io/checkpoint.hpp"
 #include "solver/solver.hpp"
 
@@ -68,5 +70,11 @@ std::string join_lines(const std::vector<std::string>& v);
 // The time series' columns; a 3D run adds the front and the height at mid-width and beside the
 // side walls, a cylinder the spread of its front over the azimuth (FlowMeasures).
 std::vector<std::string> series_columns(bool across_width, bool cylinder);
+
+// Adds to a summary the flow's figures of a case in `dimension` D: the front, tip and height
+// with their definitions, the kinetic energy and peak speed, and for a column the runout, the
+// final height and the stop time (from stop, in s and in units of sqrt(H0/g)).
+void add_flow_summary(const CaseInfo& info, int dimension, const FlowMeasures& fm,
+                      const StopTime& stop, nlohmann::json& j);
 
 }  // namespace granmps

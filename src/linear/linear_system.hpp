@@ -44,6 +44,7 @@ class SpdSystem : public CsrRows {
   // across them (whatever preconditioner is asked for), and every process takes part in each,
   // an empty block too. MPI_COMM_SELF: a system of one process, as by default.
   void set_row_block(RowBlock block) { block_ = block; }
+  const RowBlock& row_block() const { return block_; }
   bool distributed() const { return block_.comm != MPI_COMM_SELF; }
   // Several right-hand sides with one factorisation of the preconditioner.
   void prepare(Preconditioner pc);

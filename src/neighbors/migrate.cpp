@@ -110,6 +110,90 @@ void migrate(ParticleSet<D>& ps, const std::vector<int>& owners, MPI_Comm comm) 
 }
 
 template <int D>
+void gather(const ParticleSet<D>& from, bool walls, ParticleSet<D>& to, int root, MPI_Comm comm) {
+  int rank = 0, size = 1;
+  MPI_Comm_rank(comm, &rank);
+  MPI_Comm_size(comm, &size);
+  const int reals = static_cast<int>(from.scalars().size() + D * from.vectors().size()),
+            ints = static_cast<int>(from.ints().size());
+  std::vector<std::size_t> picked;
+  picked.reserve(from.size());
+  for (std::size_t i = 0; i < from.size(); ++i)
+    if (walls || is_fluid(from.kind()[i])) picked.push_back(i);
+  // Field by field: each field's values of the picked particles lie together.
+  const std::size_t n = picked.size();
+  std::vector<double> send_reals(n * static_cast<std::size_t>(reals));
+  std::vector<std::int32_t> send_ints(n * static_cast<std::size_t>(ints));
+  {
+    double* r = send_reals.data();
+    for (const auto& f : from.scalars())
+      for (const std::size_t i : picked) *r++ = f.data[i];
+    for (const auto& f : from.vectors())
+      for (int a = 0; a < D; ++a)
+        for (const std::size_t i : picked) *r++ = f.data[i][a];
+    std::int32_t* q = send_ints.data();
+    for (const auto& f : from.ints())
+      for (const std::size_t i : picked) *q++ = f.data[i];
+  }
+  int count = static_cast<int>(n);
+  std::vector<int> counts(static_cast<std::size_t>(size), 0);
+  MPI_Gather(&count, 1, MPI_INT, counts.data(), 1, MPI_INT, root, comm);
+  const std::size_t total =
+      static_cast<std::size_t>(std::accumulate(counts.begin(), counts.end(), 0));
+  const auto scaled = [](std::vector<int> v, int by) {
+    for (int& c : v) c *= by;
+    return v;
+  };
+  std::vector<double> reals_in(rank == root ? total * static_cast<std::size_t>(reals) : 0);
+  std::vector<std::int32_t> ints_in(rank == root ? total * static_cast<std::size_t>(ints) : 0);
+  {
+    const auto rc = scaled(counts, reals);
+    MPI_Gatherv(send_reals.data(), count * reals, MPI_DOUBLE, reals_in.data(), rc.data(),
+                offsets_of(rc).data(), MPI_DOUBLE, root, comm);
+    const auto ic = scaled(counts, ints);
+    MPI_Gatherv(send_ints.data(), count * ints, MPI_INT32_T, ints_in.data(), ic.data(),
+                offsets_of(ic).data(), MPI_INT32_T, root, comm);
+  }
+  if (rank != root) {
+    to.resize(0);
+    return;
+  }
+  for (const auto& f : from.scalars())
+    if (!to.has(f.name)) to.add_scalar(f.name, f.output, f.lifetime);
+  for (const auto& f : from.vectors())
+    if (!to.has(f.name)) to.add_vector(f.name, f.output, f.lifetime);
+  for (const auto& f : from.ints())
+    if (!to.has(f.name)) to.add_int(f.name, f.output, f.lifetime);
+  to.resize(0);
+  to.resize(total);
+  // Process q's block of a field starts at its offset times the field's width.
+  const std::vector<int> first = offsets_of(counts);
+  const auto unpack = [&](auto& into, const auto* block, std::size_t width, std::size_t field,
+                          int component) {
+    for (int q = 0; q < size; ++q) {
+      const auto m = static_cast<std::size_t>(counts[static_cast<std::size_t>(q)]);
+      const auto f0 = static_cast<std::size_t>(first[static_cast<std::size_t>(q)]);
+      const auto* src = block + f0 * width + field * m;
+      for (std::size_t k = 0; k < m; ++k) {
+        if constexpr (requires { into[0][0]; })
+          into[f0 + k][component] = src[k];
+        else
+          into[f0 + k] = src[k];
+      }
+    }
+  };
+  std::size_t field = 0;
+  for (const auto& f : from.scalars())
+    unpack(to.scalar(f.name), reals_in.data(), static_cast<std::size_t>(reals), field++, 0);
+  for (const auto& f : from.vectors())
+    for (int a = 0; a < D; ++a)
+      unpack(to.vector(f.name), reals_in.data(), static_cast<std::size_t>(reals), field++, a);
+  field = 0;
+  for (const auto& f : from.ints())
+    unpack(to.integer(f.name), ints_in.data(), static_cast<std::size_t>(ints), field++, 0);
+}
+
+template <int D>
 void Halo<D>::build(ParticleSet<D>& ps, double radius, MPI_Comm comm) {
   const double t0 = MPI_Wtime();
   comm_ = comm;
@@ -216,6 +300,8 @@ GlobalRows global_rows(const Halo<D>& halo, const std::vector<char>& unknown, MP
 
 template void migrate<2>(ParticleSet<2>&, const std::vector<int>&, MPI_Comm);
 template void migrate<3>(ParticleSet<3>&, const std::vector<int>&, MPI_Comm);
+template void gather<2>(const ParticleSet<2>&, bool, ParticleSet<2>&, int, MPI_Comm);
+template void gather<3>(const ParticleSet<3>&, bool, ParticleSet<3>&, int, MPI_Comm);
 template class Halo<2>;
 template class Halo<3>;
 template void Halo<2>::refresh(std::vector<double>&) const;

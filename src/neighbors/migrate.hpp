@@ -20,6 +20,14 @@ namespace granmps {
 template <int D>
 void migrate(ParticleSet<D>& particles, const std::vector<int>& owners, MPI_Comm comm);
 
+// Copies to process root the particles of every process (all of them, or only the material's)
+// with every field of `from`, process 0's first, each in its order: the whole state, where one
+// process writes what a run on one would (a frame, a checkpoint, the time series). `to` keeps
+// the fields it has (zero where `from` has none of that name) and gains the others of `from`,
+// registered in `from`'s order; it is left empty on the other processes. Collective over comm.
+template <int D>
+void gather(const ParticleSet<D>& from, bool walls, ParticleSet<D>& to, int root, MPI_Comm comm);
+
 // The halo of a process: copies ("ghosts") of the other processes' particles within a radius of
 // its own, appended after its own particles, which a neighbour search of that radius reads; and
 // the lists that refresh the ghosts' fields between the phases of a step, as the owners change

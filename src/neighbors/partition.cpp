@@ -2,6 +2,8 @@
 
 #include <zoltan.h>
 
+#include <algorithm>
+#include <limits>
 #include <stdexcept>
 #include <string>
 
@@ -59,7 +61,7 @@ void check(int rc, const char* what) {
 
 template <int D>
 std::vector<int> rcb_owners(const std::vector<Vec<D>>& x, const std::vector<double>& w,
-                            MPI_Comm comm) {
+                            MPI_Comm comm, std::vector<double>* boxes) {
   if (w.size() != x.size()) throw std::invalid_argument("rcb_owners: one weight per particle");
   int rank = 0;
   MPI_Comm_rank(comm, &rank);
@@ -80,7 +82,7 @@ std::vector<int> rcb_owners(const std::vector<Vec<D>>& x, const std::vector<doub
         std::pair{"OBJ_WEIGHT_DIM", "1"}, std::pair{"RETURN_LISTS", "EXPORT"},
         // The weight each process gets may exceed the mean by 1% (Zoltan's default is 10%).
         std::pair{"IMBALANCE_TOL", "1.01"}, std::pair{"RCB_REUSE", "0"},
-        std::pair{"KEEP_CUTS", "0"}})
+        std::pair{"KEEP_CUTS", boxes ? "1" : "0"}})
     Zoltan_Set_Param(zz, key, value);
   Zoltan_Set_Num_Obj_Fn(zz, count<D>, &objects);
   Zoltan_Set_Obj_List_Fn(zz, list<D>, &objects);
@@ -100,14 +102,53 @@ std::vector<int> rcb_owners(const std::vector<Vec<D>>& x, const std::vector<doub
     for (int k = 0; k < exports; ++k) owners[export_lids[k]] = export_procs[k];
   Zoltan_LB_Free_Part(&import_gids, &import_lids, &import_procs, &import_parts);
   Zoltan_LB_Free_Part(&export_gids, &export_lids, &export_procs, &export_parts);
+  int box_rc = ZOLTAN_OK;
+  if (boxes && (rc == ZOLTAN_OK || rc == ZOLTAN_WARN)) {
+    int size = 1;
+    MPI_Comm_size(comm, &size);
+    boxes->assign(static_cast<std::size_t>(2 * D * size), 0.0);
+    for (int p = 0; p < size && box_rc == ZOLTAN_OK; ++p) {
+      double lo[3], hi[3];
+      int dims = 0;
+      box_rc = Zoltan_RCB_Box(zz, p, &dims, &lo[0], &lo[1], &lo[2], &hi[0], &hi[1], &hi[2]);
+      for (int a = 0; a < D; ++a) {
+        (*boxes)[static_cast<std::size_t>(2 * D * p + a)] = lo[a];
+        (*boxes)[static_cast<std::size_t>(2 * D * p + D + a)] = hi[a];
+      }
+    }
+  }
   Zoltan_Destroy(&zz);
   check(rc, "Zoltan_LB_Partition");
+  check(box_rc, "Zoltan_RCB_Box");
   return owners;
 }
 
+template <int D>
+int box_owner(const std::vector<double>& boxes, const Vec<D>& x) {
+  const int parts = static_cast<int>(boxes.size() / (2 * D));
+  int nearest = 0;
+  double best = std::numeric_limits<double>::infinity();
+  for (int p = 0; p < parts; ++p) {
+    const double* b = boxes.data() + static_cast<std::size_t>(2 * D * p);
+    double d2 = 0.0;
+    for (int a = 0; a < D; ++a) {
+      const double out = std::max({b[a] - x[a], x[a] - b[D + a], 0.0});
+      d2 += out * out;
+    }
+    if (d2 == 0.0) return p;
+    if (d2 < best) {
+      best = d2;
+      nearest = p;
+    }
+  }
+  return nearest;
+}
+
 template std::vector<int> rcb_owners<2>(const std::vector<Vec<2>>&, const std::vector<double>&,
-                                        MPI_Comm);
+                                        MPI_Comm, std::vector<double>*);
 template std::vector<int> rcb_owners<3>(const std::vector<Vec<3>>&, const std::vector<double>&,
-                                        MPI_Comm);
+                                        MPI_Comm, std::vector<double>*);
+template int box_owner<2>(const std::vector<double>&, const Vec<2>&);
+template int box_owner<3>(const std::vector<double>&, const Vec<3>&);
 
 }  // namespace granmps

@@ -16,7 +16,19 @@ void Solver<D>::solve_pressure() {
   timed(phase_ppe_assembly, [&] {
     select_ppe_unknowns();
     assemble_ppe();
-    if (pin_ungrounded_clusters()) assemble_ppe();
+    // Distributed, every process assembles again where any pinned (the numbering is
+    // collective), with the pinned particles' flags in their ghosts.
+    bool pinned = pin_ungrounded_clusters();
+    if (dist_) {
+      int any = pinned ? 1 : 0;
+      MPI_Allreduce(MPI_IN_PLACE, &any, 1, MPI_INT, MPI_MAX, dist_->comm);
+      pinned = any != 0;
+      if (pinned) {
+        sync(unknown_state_);
+        sync({"free_surface"});
+      }
+    }
+    if (pinned) assemble_ppe();
     agreed([&] { check_finite_system(system_, rhs_.data(), 1, "pressure Poisson solve"); });
     deflate_by_cells(s_.ppe_deflation_cell, SpdSystem::CoarseBuild::beside_check);  // new source
   });
@@ -154,15 +166,33 @@ bool Solver<D>::pin_ungrounded_clusters() {
   const std::size_t n = ps_.size();
   std::vector<int>& in_system = unknown_state_;
   const int rows = system_.rows();
-  // Distributed, a cluster may span processes; not yet labelled across them (distribute).
-  if (dist_) return false;
+  const int *outer = system_.outer(), *inner = system_.inner();
+  // Distributed, the graph of the own rows, whose columns are global: a row coupled to another
+  // process's counts as grounded (a cluster across processes is taken to touch the surface
+  // there; those wholly on one process, the pockets that arise, are found).
+  if (dist_) {
+    const int first = system_.row_block().first;
+    local_outer_.assign(static_cast<std::size_t>(rows) + 1, 0);
+    local_inner_.clear();
+    for (int r = 0; r < rows; ++r) {
+      for (int k = outer[r]; k < outer[r + 1]; ++k) {
+        const int c = inner[k] - first;
+        if (c >= 0 && c < rows)
+          local_inner_.push_back(c);
+        else
+          grounded_[static_cast<std::size_t>(r)] = 1;
+      }
+      local_outer_[static_cast<std::size_t>(r) + 1] = static_cast<int>(local_inner_.size());
+    }
+    outer = local_outer_.data();
+    inner = local_inner_.data();
+  }
   // Most steps: every cluster is shown to touch the surface at a fraction of the labelling's
   // cost.
-  if (every_tree_marked(rows, system_.outer(), system_.inner(), grounded_, cluster_work_,
-                        cluster_of_row_))
+  if (every_tree_marked(rows, outer, inner, grounded_, cluster_work_, cluster_of_row_))
     return false;
   std::vector<int>& cluster = cluster_of_row_;
-  label_components(rows, system_.outer(), system_.inner(), cluster, cluster_work_);
+  label_components(rows, outer, inner, cluster, cluster_work_);
   // Per cluster, at its lowest row: grounded, not seen yet, or the particle to pin so far.
   constexpr int grounded = -2, unseen = -1;
   std::vector<int>& pin = cluster_work_;  // label_components is done with it

@@ -369,6 +369,13 @@ void Solver<D>::detect_free_surface() {
   stats_.surface_particles =
       mark_free_surface(nb, ps_.kind(), k_density_, s_.surface_beta, s_.surface_count_ratio,
                         ps_.scalar("number_density"), ps_.integer("free_surface"));
+  if (!dist_) return;
+  // The own particles' count: a ghost's flag is its owner's (the next sync), and counted there.
+  const auto& kind = ps_.kind();
+  const auto& surface = ps_.integer("free_surface");
+  int own = 0;
+  for (std::size_t i = 0; i < own_count(); ++i) own += is_fluid(kind[i]) && surface[i] ? 1 : 0;
+  stats_.surface_particles = own;
 }
 
 template <int D>

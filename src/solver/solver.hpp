@@ -108,9 +108,13 @@ class Solver {
   // the phases that read them, assembles the systems on the own rows with global numbers and
   // solves them across the processes with hypre (PCG + BoomerAMG), reduces dt over them, and
   // drops the ghosts again. Every process calls step() together; the clock must be the same on
-  // all (set_clock). Not yet across processes: the pinning of clusters that touch no surface.
+  // all (set_clock). A PPE cluster that touches no surface is pinned where it lies on one
+  // process; one across processes is taken to touch it.
   void distribute(MPI_Comm comm);
   bool distributed() const { return dist_ != nullptr; }
+  // Makes the tank's sites particles as the settings say (every one where all_wall_sites): for
+  // particles read from a checkpoint written with other sites, before distribute().
+  void update_walls() { update_wall_sites(); }
   const Halo<D>* halo() const { return dist_ ? &dist_->halo : nullptr; }  // null on one process
 
   // Largest dt that the stability limits allow at the current velocities.
@@ -260,6 +264,7 @@ class Solver {
   std::vector<int> coarse_cell_;  // deflation: the group of each cell of the grid, or -1
   std::vector<char> grounded_;    // PPE rows that touch a surface particle
   std::vector<int> cluster_of_row_, cluster_work_;  // the PPE's clusters of coupled rows
+  std::vector<int> local_outer_, local_inner_;      // distributed: the own rows' graph
   Eigen::VectorXd rhs_, sol_, source_;
   std::vector<double> b_visc_, x_visc_;  // viscous right-hand sides and solutions, interleaved
   std::vector<Vec<D>> u_star_, scratch_, u_div_;

@@ -1,0 +1,163 @@
+"""`mpirun -np 2 granmps run` against the run on one process (issue #26), as a user starts both.
+
+Each case runs coarse, once on one process (one thread) and once on two processes (one thread
+each), and the two must agree:
+
+* row by row through the early flow, to what the solves' tolerances leave: the step is the same
+  computation, only summed in another order;
+* at the end (runout, final height, stop time), within the spread of realisations of these
+  flows. The collapse amplifies a roundoff difference a hundredfold every 0.3 t* (measured:
+  3e-9 in the kinetic energy at t* = 0.3, 1e-5 at t* = 1, 1e-2 at t* = 1.3), so two runs that
+  sum in different orders end as two realisations of the deposit. At 20 across, with the solves
+  to 1e-10, one process gave H_inf/L0 = 0.7155-0.7222 and runouts 2.077-2.098 over thread
+  counts, wall-site modes and solvers, two processes 0.697-0.718 and 2.063-2.127: the bars
+  (6%) are that spread with a margin (docs/scaling.md, "Distributed runs against one
+  process"). The dam break's thin front at t = 0.15-0.25 s moves by 1.2-2.8% between 1 and 2
+  threads on one process; its bar is 4%.
+
+Then a checkpoint written on two processes restarts on one and the other way round, and a
+process killed with SIGKILL stops the launch, whose checkpoint then continues the run.
+"""
+import json
+import os
+import signal
+import subprocess
+import time
+from pathlib import Path
+
+import pytest
+
+EXE = os.environ["GRANMPS_EXE"]
+SOURCE = Path(os.environ["GRANMPS_SOURCE_DIR"])
+MPIEXEC = os.environ.get("MPIEXEC", "mpiexec")
+ENV = dict(os.environ, OMPI_ALLOW_RUN_AS_ROOT="1", OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1",
+           OMP_NUM_THREADS="1")
+
+# The a = 1.25 column at 20 across L0 (l0 = 2.5 mm), with solves to 1e-10 so that their errors
+# do not hide a difference in the step; and the dam break at 20 across its width.
+COLUMN = [str(SOURCE / "cases/column_a1.25.toml"), "--set", "numerics.spacing=2.5e-3",
+          "--set", "numerics.ppe_tolerance=1e-10", "--set", "numerics.viscosity_tolerance=1e-10"]
+DAMBREAK = [str(SOURCE / "cases/dambreak.toml"), "--set", "numerics.spacing=0.005"]
+SPREAD = 0.06  # of the deposit's figures between realisations (the docstring)
+
+
+def granmps(args, processes=1, check=True):
+    command = [EXE] + args + ["--threads", "1", "--quiet"]
+    if processes > 1:
+        command = [MPIEXEC, "--oversubscribe", "-np", str(processes)] + command
+    result = subprocess.run(command, env=ENV, capture_output=True, text=True, timeout=600)
+    if check and result.returncode != 0:
+        raise AssertionError(f"{command} exited {result.returncode}:\n{result.stderr}")
+    return result
+
+
+def series(run_dir):
+    lines = (Path(run_dir) / "timeseries.csv").read_text().splitlines()
+    names = lines[0].split(",")
+    return [dict(zip(names, map(float, line.split(",")))) for line in lines[1:]]
+
+
+def summary(run_dir):
+    return json.loads((Path(run_dir) / "summary.json").read_text())
+
+
+def relative(a, b):
+    return abs(a - b) / max(abs(a), abs(b), 1e-300)
+
+
+@pytest.fixture(scope="module")
+def column_runs(tmp_path_factory):
+    base = tmp_path_factory.mktemp("column")
+    granmps(["run"] + COLUMN + ["--out", str(base / "one")])
+    granmps(["run"] + COLUMN + ["--out", str(base / "two")], processes=2)
+    return base
+
+
+def test_column_steps_as_on_one_process(column_runs):
+    one, two = series(column_runs / "one"), series(column_runs / "two")
+    assert len(one) == len(two)
+    # Through t* = 0.8, before the roundoff grows: front, height and kinetic energy per row.
+    # Measured: 3e-7 at most (the solves' 1e-10 and the order of the sums).
+    for a, b in zip(one, two):
+        if a["t_star"] > 0.8:
+            break
+        assert a["t_s"] == pytest.approx(b["t_s"], rel=1e-12)
+        for name in ("front_m", "height_m", "kinetic_energy"):
+            assert relative(a[name], b[name]) < 1e-5, (a["t_star"], name, a[name], b[name])
+    # The surface particles are counted once, not once more as another process's ghosts.
+    assert all(abs(a["surface_particles"] - b["surface_particles"]) <= 3 for a, b in
+               zip(one[:50], two[:50]))
+
+
+def test_column_deposit_as_on_one_process(column_runs):
+    a, b = summary(column_runs / "one"), summary(column_runs / "two")
+    assert b["processes"] == 2 and b["fluid_particles"] == a["fluid_particles"]
+    # Final height, runout and stop time: within the realisations' spread (the docstring).
+    for name in ("final_height_over_L0", "runout", "stop_time_star"):
+        assert relative(a[name], b[name]) < SPREAD, (name, a[name], b[name])
+    # The balance through the collapse (issue #26: the largest within 15% of the mean).
+    assert b["balance"]["material_largest_over_mean_max"] < 1.15
+
+
+def test_dambreak_front_as_on_one_process(tmp_path):
+    granmps(["run"] + DAMBREAK + ["--out", str(tmp_path / "one")])
+    granmps(["run"] + DAMBREAK + ["--out", str(tmp_path / "two")], processes=2)
+    one, two = series(tmp_path / "one"), series(tmp_path / "two")
+    for t, bar in ((0.05, 1e-4), (0.1, 0.01), (0.2, 0.04), (0.25, 0.04)):
+        a = min(one, key=lambda r: abs(r["t_s"] - t))
+        b = min(two, key=lambda r: abs(r["t_s"] - t))
+        assert relative(a["front_m"], b["front_m"]) < bar, (t, a["front_m"], b["front_m"])
+
+
+def test_checkpoint_restarts_on_another_number_of_processes(tmp_path, column_runs):
+    whole = summary(column_runs / "one")
+    half = ["--set", "case.end_time=0.4"]
+    for first, then in ((2, 1), (1, 2)):
+        run_dir = tmp_path / f"from{first}"
+        granmps(["run"] + COLUMN + half + ["--out", str(run_dir)], processes=first)
+        assert summary(run_dir)["simulated_seconds"] == pytest.approx(0.4)
+        granmps(["run", "--restart", str(run_dir), "--set", "case.end_time=0.8"], processes=then)
+        s = summary(run_dir)
+        assert s["simulated_seconds"] == pytest.approx(0.8)
+        assert s["frames"] == whole["frames"]
+        # The time series continues the first part's rows: one row per step, none twice.
+        rows = series(run_dir)
+        assert all(b["t_s"] > a["t_s"] for a, b in zip(rows, rows[1:]))
+        # Within the realisations' spread of the uninterrupted run's (the docstring).
+        for name in ("final_height_over_L0", "runout"):
+            assert relative(s[name], whole[name]) < SPREAD, (name, s[name], whole[name])
+
+
+def test_a_killed_process_stops_the_launch_and_the_checkpoint_continues(tmp_path):
+    run_dir = tmp_path / "killed"
+    command = [MPIEXEC, "--oversubscribe", "-np", "2", EXE, "run"] + COLUMN + [
+        "--set", "output.checkpoint_every=100", "--out", str(run_dir), "--threads", "1",
+        "--quiet"]
+    launch = subprocess.Popen(command, env=ENV, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                              text=True)
+    checkpoint = run_dir / "checkpoint.bin"
+    deadline = time.time() + 120
+    while not checkpoint.exists() and time.time() < deadline:
+        time.sleep(0.2)
+    assert checkpoint.exists()
+    # One of the two granmps processes, killed as an out-of-memory killer or a node loss would.
+    pids = subprocess.run(["pgrep", "-P", str(launch.pid), "-f", EXE], capture_output=True,
+                          text=True).stdout.split()
+    assert pids, "no granmps process under mpiexec"
+    os.kill(int(pids[-1]), signal.SIGKILL)
+    _, err = launch.communicate(timeout=120)
+    assert launch.returncode != 0
+    assert "signal 9" in err or "Killed" in err, err
+    assert not (run_dir / "summary.json").exists()
+    stopped_at = granmps_checkpoint_time(run_dir)
+    assert 0.0 < stopped_at < 0.8
+    granmps(["run", "--restart", str(run_dir)], processes=2)
+    s = summary(run_dir)
+    assert s["status"] == "completed" and s["simulated_seconds"] == pytest.approx(0.8)
+
+
+def granmps_checkpoint_time(run_dir):
+    # The time of the last checkpoint, from the time series' rows it kept: the restart reads the
+    # checkpoint; here the last row at or before it is enough (rows flush per step).
+    rows = series(run_dir)
+    return rows[-1]["t_s"] if rows else 0.0
