@@ -34,7 +34,7 @@ AmgSolver::~AmgSolver() {
 }
 
 template <typename T>
-void AmgSolver::setup(const CsrMatrix<T>& A, RowBlock block) {
+void AmgSolver::setup(const CsrMatrix<T>& A, RowBlock block, bool diagonal) {
   release();
   n_ = static_cast<int>(A.rows());
   comm_ = block.comm;
@@ -66,6 +66,13 @@ void AmgSolver::setup(const CsrMatrix<T>& A, RowBlock block) {
   HYPRE_IJVectorGetObject(x_, reinterpret_cast<void**>(&parx_));
   HYPRE_ParCSRPCGCreate(comm_, &pcg_);
   HYPRE_PCGSetTwoNorm(pcg_, 1);  // |r| / |b|, the criterion of the Eigen solvers
+  if (diagonal) {
+    HYPRE_PCGSetPrecond(pcg_, reinterpret_cast<HYPRE_PtrToSolverFcn>(HYPRE_ParCSRDiagScale),
+                        reinterpret_cast<HYPRE_PtrToSolverFcn>(HYPRE_ParCSRDiagScaleSetup),
+                        nullptr);
+    HYPRE_ParCSRPCGSetup(pcg_, parA_, parb_, parx_);
+    return;
+  }
   HYPRE_BoomerAMGCreate(&amg_);
   HYPRE_BoomerAMGSetMaxIter(amg_, 1);
   HYPRE_BoomerAMGSetTol(amg_, 0.0);
@@ -80,8 +87,8 @@ void AmgSolver::setup(const CsrMatrix<T>& A, RowBlock block) {
   HYPRE_ParCSRPCGSetup(pcg_, parA_, parb_, parx_);
 }
 
-template void AmgSolver::setup<float>(const CsrMatrix<float>&, RowBlock);
-template void AmgSolver::setup<double>(const CsrMatrix<double>&, RowBlock);
+template void AmgSolver::setup<float>(const CsrMatrix<float>&, RowBlock, bool);
+template void AmgSolver::setup<double>(const CsrMatrix<double>&, RowBlock, bool);
 
 SolveStats AmgSolver::solve(const Eigen::VectorXd& b, Eigen::VectorXd& x, double tolerance,
                             int max_iter) {

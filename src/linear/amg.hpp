@@ -1,5 +1,6 @@
 // hypre's BoomerAMG as the preconditioner of hypre's PCG (internal to src/linear/; the
-// automatic choice of SpdSystem::prepare takes it above amg_threshold unknowns).
+// automatic choice of SpdSystem::prepare takes it above amg_threshold unknowns, and every
+// distributed system), or hypre's diagonal scaling where a distributed system asks for Jacobi.
 #pragma once
 #include <HYPRE.h>
 #include <HYPRE_krylov.h>
@@ -33,9 +34,11 @@ class AmgSolver {
   AmgSolver& operator=(const AmgSolver&) = delete;
 
   // Builds the hierarchy for A, this process's rows of the system (the values widened to
-  // double: hypre takes double).
+  // double: hypre takes double). diagonal: hypre's diagonal scaling (Jacobi) instead of AMG, for
+  // the distributed systems that ask for Jacobi (the viscous prediction's, diagonally dominant
+  // by their mass term): no setup beyond the diagonal.
   template <typename T>
-  void setup(const CsrMatrix<T>& A, RowBlock block = {});
+  void setup(const CsrMatrix<T>& A, RowBlock block = {}, bool diagonal = false);
   // Solves A x = b from x to the relative tolerance (|r| / |b| over all the blocks); b and x
   // hold this process's rows.
   SolveStats solve(const Eigen::VectorXd& b, Eigen::VectorXd& x, double tolerance, int max_iter);

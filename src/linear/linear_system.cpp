@@ -30,7 +30,20 @@ void SpdSystem::prepare(Preconditioner pc) {
   // auto: Jacobi when deflated (the coarse space does what AMG's levels would, at a fraction of
   // the setup), else AMG above amg_threshold unknowns.
   const bool deflation_set = coarse_request_.has_value();
-  if (distributed()) pc = Preconditioner::amg;
+  if (distributed()) {
+    // Across processes hypre solves, with diagonal scaling where Jacobi is asked for, else AMG;
+    // auto: AMG above amg_threshold unknowns over all processes (the columns), as on one.
+    coarse_request_.reset();
+    prepared_ = Preconditioner::amg;
+    deflation_ = PreparedDeflation();
+    if (!amg_) amg_ = std::make_unique<AmgSolver>();
+    with_matrix([&](const auto& A) {
+      const bool diagonal = pc == Preconditioner::jacobi ||
+                            (pc == Preconditioner::automatic && A.cols() <= amg_threshold);
+      amg_->setup(A, block_, diagonal);
+    });
+    return;
+  }
   if (pc == Preconditioner::automatic)
     pc = rows() > amg_threshold && !deflation_set ? Preconditioner::amg : Preconditioner::jacobi;
   prepared_ = pc;
