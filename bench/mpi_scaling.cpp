@@ -1,8 +1,9 @@
 // Strong scaling of the distributed step (issue #26; docs/scaling.md):
 //   mpirun -np R granmps_mpi_bench CASE [--set key=value ...] [--steps N] [--warmup W]
 //                                   [--wall-weight F]
-// Builds the case on every process (every tank site a particle, hypre's PCG + BoomerAMG for both
-// systems on any number of processes, so that 1 and R processes solve alike), splits it by RCB
+// Builds the case on every process (every tank site a particle, the distributed run's solvers
+// on any number of processes, so that 1 and R processes solve alike: hypre's PCG with diagonal
+// scaling or BoomerAMG, SpdSystem::set_row_block), splits it by RCB
 // (a material particle weighs 1, a wall or dummy F, default 0.01), and times N steps of
 // Solver::distribute after W unrecorded ones. Prints the material particle-steps per second, each
 // process's share (own particles, ghosts, bytes sent a step for its halo, seconds in the halo's
@@ -96,8 +97,9 @@ int main(int argc, char** argv) {
                    "[--warmup W] [--wall-weight F]\n");
     return 1;
   }
-  std::vector<std::string> sets = {"numerics.wall_sites=\"all\"", "numerics.preconditioner=\"amg\"",
-                                   "numerics.viscosity_preconditioner=\"amg\""};
+  // The solvers of the distributed run (SpdSystem::set_row_block): on one process too, so that
+  // 1 and R processes solve alike.
+  std::vector<std::string> sets = {"numerics.wall_sites=\"all\""};
   int steps = 10, warmup = 2;
   double wall_weight = 0.01;  // a wall's or dummy's cost in the split, a material particle's 1
   for (int k = 2; k + 1 < argc; k += 2) {

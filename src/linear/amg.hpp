@@ -1,6 +1,7 @@
 // hypre's BoomerAMG as the preconditioner of hypre's PCG (internal to src/linear/; the
 // automatic choice of SpdSystem::prepare takes it above amg_threshold unknowns, and every
-// distributed system), or hypre's diagonal scaling where a distributed system asks for Jacobi.
+// distributed system), or hypre's diagonal scaling for a small distributed system that asks for
+// Jacobi.
 #pragma once
 #include <HYPRE.h>
 #include <HYPRE_krylov.h>
@@ -35,8 +36,7 @@ class AmgSolver {
 
   // Builds the hierarchy for A, this process's rows of the system (the values widened to
   // double: hypre takes double). diagonal: hypre's diagonal scaling (Jacobi) instead of AMG, for
-  // the distributed systems that ask for Jacobi (the viscous prediction's, diagonally dominant
-  // by their mass term): no setup beyond the diagonal.
+  // the small distributed systems that ask for Jacobi: no setup beyond the diagonal.
   template <typename T>
   void setup(const CsrMatrix<T>& A, RowBlock block = {}, bool diagonal = false);
   // Solves A x = b from x to the relative tolerance (|r| / |b| over all the blocks); b and x

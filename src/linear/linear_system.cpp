@@ -31,15 +31,16 @@ void SpdSystem::prepare(Preconditioner pc) {
   // the setup), else AMG above amg_threshold unknowns.
   const bool deflation_set = coarse_request_.has_value();
   if (distributed()) {
-    // Across processes hypre solves, with diagonal scaling where Jacobi is asked for, else AMG;
-    // auto: AMG above amg_threshold unknowns over all processes (the columns), as on one.
+    // Across processes hypre solves: for Jacobi or auto, diagonal scaling up to amg_threshold
+    // unknowns over all processes (the columns) and AMG above, where the iterations of diagonal
+    // scaling without a coarse space grow with the size; AMG for the others.
     coarse_request_.reset();
     prepared_ = Preconditioner::amg;
     deflation_ = PreparedDeflation();
     if (!amg_) amg_ = std::make_unique<AmgSolver>();
     with_matrix([&](const auto& A) {
-      const bool diagonal = pc == Preconditioner::jacobi ||
-                            (pc == Preconditioner::automatic && A.cols() <= amg_threshold);
+      const bool diagonal = (pc == Preconditioner::jacobi || pc == Preconditioner::automatic) &&
+                            A.cols() <= amg_threshold;
       amg_->setup(A, block_, diagonal);
     });
     return;

@@ -41,8 +41,8 @@ class SpdSystem : public CsrRows {
   void set_coarse_groups(int groups, int dimension, CoarseBuild build = CoarseBuild::when_needed);
   // The rows are this process's block of a system distributed over the processes of
   // block.comm, their columns numbered globally: every solve is then hypre's PCG across them,
-  // preconditioned by hypre's diagonal scaling where Jacobi is asked for (or auto, up to
-  // amg_threshold unknowns in all) and by BoomerAMG otherwise (no deflation), and every process
+  // preconditioned by hypre's diagonal scaling where Jacobi or auto is asked for, up to
+  // amg_threshold unknowns in all, and by BoomerAMG otherwise (no deflation), and every process
   // takes part in each, an empty block too.
   // MPI_COMM_SELF: a system of one process, as by default.
   void set_row_block(RowBlock block) { block_ = block; }
