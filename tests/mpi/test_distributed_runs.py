@@ -109,6 +109,31 @@ def test_dambreak_front_as_on_one_process(tmp_path):
         assert relative(a["front_m"], b["front_m"]) < bar, (t, a["front_m"], b["front_m"])
 
 
+def test_channel3d_as_on_one_process(tmp_path):
+    # The 3D channel between Coulomb side walls, coarse (5 across L0, 300 grains): measured 0.06%
+    # apart in the runout and 4e-6 in the final height; the bars are the realisations' spread.
+    case = [str(SOURCE / "cases/channel3d_a1.25.toml"), "--set", "numerics.spacing=1e-2"]
+    granmps(["run"] + case + ["--out", str(tmp_path / "one")])
+    granmps(["run"] + case + ["--out", str(tmp_path / "two")], processes=2)
+    a, b = summary(tmp_path / "one"), summary(tmp_path / "two")
+    for name in ("final_height_over_L0", "runout", "height_mid_m", "front_wall_m"):
+        assert relative(a[name], b[name]) < SPREAD, (name, a[name], b[name])
+
+
+def test_the_split_follows_the_spreading_column(tmp_path):
+    # Through the a = 5 collapse (10 across) the particles spread fivefold along x: the moves to
+    # the boxes and the new splits keep the largest process's material within 15% of the mean
+    # at every time-series row (issue #26; measured 4.4%, 4.7% at 20 across).
+    case = [str(SOURCE / "cases/column_a5.toml"), "--set", "numerics.spacing=5e-3"]
+    granmps(["run"] + case + ["--out", str(tmp_path / "a5")], processes=2)
+    lines = (tmp_path / "a5" / "balance.csv").read_text().splitlines()
+    names = lines[0].split(",")
+    rows = [dict(zip(names, map(float, line.split(",")))) for line in lines[1:]]
+    assert rows[-1]["t_s"] == pytest.approx(summary(tmp_path / "a5")["simulated_seconds"])
+    assert max(r["material_largest_over_mean"] for r in rows) < 1.15
+    assert rows[-1]["splits"] > 1  # split again as it spread
+
+
 def test_checkpoint_restarts_on_another_number_of_processes(tmp_path, column_runs):
     whole = summary(column_runs / "one")
     half = ["--set", "case.end_time=0.4"]
