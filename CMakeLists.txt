@@ -143,10 +143,6 @@ if(GRANMPS_BUILD_TESTS)
     set_tests_properties(Mpi.RunsMatchOneProcess PROPERTIES ENVIRONMENT
       "GRANMPS_EXE=$<TARGET_FILE:granmps>;GRANMPS_SOURCE_DIR=${CMAKE_SOURCE_DIR};MPIEXEC=${MPIEXEC_EXECUTABLE}")
   endif()
-  # The distributed step's strong-scaling bench (docs/scaling.md): mpirun -np R.
-  add_executable(granmps_mpi_bench bench/mpi_scaling.cpp)
-  target_link_libraries(granmps_mpi_bench PRIVATE granmps_lib ${HYPRE_LIBRARY} granmps_warnings)
-  target_include_directories(granmps_mpi_bench SYSTEM PRIVATE ${HYPRE_INCLUDE_DIR})
   # The layer order of docs/architecture.md: includes point down, and the check catches one
   # that does not.
   add_test(NAME Layers.IncludesPointDown COMMAND ${CMAKE_SOURCE_DIR}/scripts/check_layers.sh)

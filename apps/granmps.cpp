@@ -16,6 +16,7 @@
 #include "commands/regime_outputs.hpp"
 #include "commands/run.hpp"
 #include "commands/run_ranks.hpp"
+#include "commands/scaling_bench.hpp"
 #include "commands/sweep.hpp"
 #include "core/exit_codes.hpp"
 #include "io/checkpoint.hpp"
@@ -65,6 +66,7 @@ struct Cli {
   ConvergeOptions converge_opt;
   PivOptions piv_opt;
   RegimeTableOptions regimes_opt;
+  ScalingBenchOptions scaling;
   CLI::App* run = nullptr;
   CLI::App* check = nullptr;
   CLI::App* bench = nullptr;
@@ -111,6 +113,25 @@ void add_bench_render_plot(CLI::App& app, Cli& c) {
       ->add_option("--repeat", c.repeat,
                    "runs of each short case; the record is the median, with the best (default 3)")
       ->check(CLI::PositiveNumber);
+  ScalingBenchOptions& s = c.scaling;
+  auto* scaling_case = c.bench->add_option(
+      "--case", s.case_file,
+      "instead: the strong scaling of the distributed step of this case on 1, 2, 4, ... and "
+      "all the processes of `mpirun -np R` (docs/scaling.md)");
+  c.bench->add_option("--set", c.sets, "with --case: override a key (repeatable)")
+      ->needs(scaling_case);
+  c.bench->add_option("--steps", s.steps, "with --case: timed steps (default 10)")
+      ->check(CLI::PositiveNumber)
+      ->needs(scaling_case);
+  c.bench->add_option("--warmup", s.warmup, "with --case: steps before the timed ones (default 2)")
+      ->check(CLI::NonNegativeNumber)
+      ->needs(scaling_case);
+  c.bench
+      ->add_option("--wall-weight", s.wall_weight,
+                   "with --case: a wall's or dummy's cost in the split, a material particle's "
+                   "being 1 (default 0.01)")
+      ->check(CLI::PositiveNumber)
+      ->needs(scaling_case);
 
   c.render =
       app.add_subcommand("render", "draw PNG frames (and an MP4 where ffmpeg exists) of a run");
@@ -241,6 +262,14 @@ int dispatch(const Cli& c) {
   try {
     if (*c.check) return check(c.case_file, c.sets);
     if (*c.run) return run_command(c);
+    if (*c.bench && !c.scaling.case_file.empty()) {
+      ScalingBenchOptions o = c.scaling;
+      o.sets = c.sets;
+      o.json_file = c.json_file;
+      if (c.threads > 0) omp_set_num_threads(c.threads);
+      start_launched_mpi();
+      return run_scaling_bench(o);
+    }
     if (*c.bench)
       return run_bench(BenchOptions{c.threads, c.quick, c.json_file, c.repeat, c.bench_only});
     if (*c.render) return render_run(c.run_dir, c.field, render_view(c.view), c.quiet);
@@ -309,12 +338,13 @@ int main(int argc, char** argv) {
   // `run` splits a case among the processes of an MPI launch; every other command would run
   // whole in each of them and write the same files.
   if (const int ranks = launched_ranks(); ranks > 1) {
-    if (!*cli.run) {
+    if (!*cli.run && !(*cli.bench && !cli.scaling.case_file.empty())) {
       if (launched_rank() == 0)
         fmt::print(stderr,
                    "granmps: error: started as one of {} MPI processes (mpirun -np {}); only "
-                   "`granmps run` runs distributed: run this command without mpirun (or with "
-                   "-np 1) and give it threads with --threads N\n",
+                   "`granmps run` runs distributed (and `granmps bench --case`): run this "
+                   "command without mpirun (or with -np 1) and give it threads with --threads "
+                   "N\n",
                    ranks, ranks);
       return exit_usage;
     }

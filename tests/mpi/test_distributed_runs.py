@@ -42,7 +42,7 @@ SPREAD = 0.06  # of the deposit's figures between realisations (the docstring)
 
 
 def granmps(args, processes=1, check=True):
-    command = [EXE] + args + ["--threads", "1", "--quiet"]
+    command = [EXE] + args + ["--threads", "1"] + (["--quiet"] if args[0] == "run" else [])
     if processes > 1:
         command = [MPIEXEC, "--oversubscribe", "-np", str(processes)] + command
     result = subprocess.run(command, env=ENV, capture_output=True, text=True, timeout=600)
@@ -132,6 +132,23 @@ def test_the_split_follows_the_spreading_column(tmp_path):
     assert rows[-1]["t_s"] == pytest.approx(summary(tmp_path / "a5")["simulated_seconds"])
     assert max(r["material_largest_over_mean"] for r in rows) < 1.15
     assert rows[-1]["splits"] > 1  # split again as it spread
+
+
+def test_bench_measures_the_scaling_from_one_process(tmp_path):
+    # `granmps bench --case` under mpirun: the step on 1 and on 2 processes, one record each,
+    # every material particle on some process.
+    out = tmp_path / "scaling.json"
+    result = granmps(["bench", "--case", str(SOURCE / "cases/column_a1.25.toml"), "--set",
+                      "numerics.spacing=5e-3", "--steps", "2", "--warmup", "1", "--json",
+                      str(out)], processes=2)
+    assert "2 processes x 1 thread" in result.stdout
+    records = json.loads(out.read_text())["scaling"]
+    assert [r["processes"] for r in records] == [1, 2]
+    for r in records:
+        assert r["material_particle_steps_per_second"] > 0.0
+        assert len(r["per_process"]) == r["processes"]
+        assert sum(q["material_particles"] for q in r["per_process"]) == r["material_particles"]
+    assert records[0]["speed_up"] == 1.0
 
 
 def test_checkpoint_restarts_on_another_number_of_processes(tmp_path, column_runs):
