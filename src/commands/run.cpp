@@ -80,9 +80,7 @@ class CaseRun {
     ranks_.sum(fluid);
     fluid_ = static_cast<std::size_t>(fluid[0]);
     ranks_.on_root([&] { open_outputs(resume); });
-    if (info_.regimes && !ranks_.root())  // the averages of its particles, no file
-      regimes_.emplace(info_, bc_.settings.gravity, density_, dir_,
-                       resume ? std::optional<std::size_t>(st_.series_rows) : std::nullopt, false);
+    if (!ranks_.root()) open_regimes(resume, false);  // the averages of its particles, no file
     if (!resume) solver_.refresh_diagnostics();
     stats_ = ranks_.summed(solver_.last_stats());
     ParticleSet<D>& all = ranks_.whole(ps_, !resume);
@@ -202,10 +200,15 @@ class CaseRun {
                                         static_cast<std::size_t>(st_.series_rows)));
     else
       series_.emplace(dir_ / "timeseries.csv", series_columns(across_width(), info_.cylinder));
-    if (info_.regimes)
-      regimes_.emplace(info_, bc_.settings.gravity, density_, dir_,
-                       resume ? std::optional<std::size_t>(st_.series_rows) : std::nullopt);
+    open_regimes(resume, true);
     ranks_.open_balance(dir_ / "balance.csv", resume != nullptr, solver_.time());
+  }
+
+  // The regimes' outputs of a mu(I) material: their files where writes (process 0).
+  void open_regimes(const Checkpoint* resume, bool writes) {
+    if (!info_.regimes) return;
+    regimes_.emplace(info_, bc_.settings.gravity, density_, dir_,
+                     resume ? std::optional<std::size_t>(st_.series_rows) : std::nullopt, writes);
   }
 
   bool column() const { return info_.type == "column"; }

@@ -37,6 +37,14 @@ std::vector<double> split_weights(const ParticleSet<D>& ps, double wall_weight) 
   return w;
 }
 
+// The sum of split_weights.
+template <int D>
+double total_weight(const ParticleSet<D>& ps, double wall_weight) {
+  double material = 0.0;
+  for (const auto k : ps.kind()) material += is_fluid(k) ? 1.0 : 0.0;
+  return material + wall_weight * (static_cast<double>(ps.size()) - material);
+}
+
 // The largest of the processes' values over their mean.
 double largest_over_mean(double mine, MPI_Comm comm, int size) {
   double largest = 0.0, total = 0.0;
@@ -71,9 +79,8 @@ bool RunRanks<D>::rebalance(ParticleSet<D>& ps) {
     moved = moved || owners[i] != rank_;
   }
   if (any(moved)) migrate(ps, owners, comm_);
-  double mine = 0.0;
-  for (const double w : split_weights(ps, wall_weight)) mine += w;
-  if (largest_over_mean(mine, comm_, size_) <= 1.0 + imbalance_tolerance) return false;
+  if (largest_over_mean(total_weight(ps, wall_weight), comm_, size_) <= 1.0 + imbalance_tolerance)
+    return false;
   resplit(ps);
   return true;
 }

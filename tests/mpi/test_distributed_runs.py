@@ -191,15 +191,14 @@ def test_a_killed_process_stops_the_launch_and_the_checkpoint_continues(tmp_path
     assert launch.returncode != 0
     assert "signal 9" in err or "Killed" in err, err
     assert not (run_dir / "summary.json").exists()
-    stopped_at = granmps_checkpoint_time(run_dir)
+    stopped_at = last_row_time(run_dir)
     assert 0.0 < stopped_at < 0.8
     granmps(["run", "--restart", str(run_dir)], processes=2)
     s = summary(run_dir)
     assert s["status"] == "completed" and s["simulated_seconds"] == pytest.approx(0.8)
 
 
-def granmps_checkpoint_time(run_dir):
-    # The time of the last checkpoint, from the time series' rows it kept: the restart reads the
-    # checkpoint; here the last row at or before it is enough (rows flush per step).
+def last_row_time(run_dir):
+    # Where the killed run had come to: its time series' last row (rows flush per step).
     rows = series(run_dir)
     return rows[-1]["t_s"] if rows else 0.0
