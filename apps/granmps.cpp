@@ -60,6 +60,7 @@ struct Cli {
                                                       bench_only;
   std::vector<std::string> sets;
   int threads = 0;
+  int processes = 1;  // validate --processes
   int repeat = BenchOptions{}.repeat;
   bool quiet = false, force = false, quick = false, verbose = false;
   SweepOptions sweep_opt;
@@ -153,6 +154,17 @@ void add_bench_render_plot(CLI::App& app, Cli& c) {
   c.reference = app.add_subcommand("reference", "print the case-file key reference (Markdown)");
 }
 
+// --processes N: each of a command's runs launched on N MPI processes (io/process.hpp:
+// mpi_launcher), as `mpiexec -n N granmps run`.
+void add_processes(CLI::App* command, int& processes, const char* what) {
+  command
+      ->add_option("--processes", processes,
+                   fmt::format("MPI processes of each {} (default 1): mpiexec -n N granmps run; "
+                               "the launcher is $GRANMPS_MPIEXEC, default mpiexec",
+                               what))
+      ->check(CLI::PositiveNumber);
+}
+
 void add_sweep_and_validate(CLI::App& app, Cli& c) {
   SweepOptions& s = c.sweep_opt;
   c.sweep = app.add_subcommand(
@@ -165,6 +177,7 @@ void add_sweep_and_validate(CLI::App& app, Cli& c) {
       ->check(CLI::PositiveNumber);
   c.sweep->add_option("--jobs", s.jobs, "runs side by side, sharing the threads (default 1)")
       ->check(CLI::PositiveNumber);
+  add_processes(c.sweep, s.processes, "run");
   c.sweep->add_flag("--force", s.force, "overwrite an existing sweep directory");
 
   ConvergeOptions& v = c.converge_opt;
@@ -179,12 +192,14 @@ void add_sweep_and_validate(CLI::App& app, Cli& c) {
   c.converge->add_option("--out", v.out_dir, "directory (default runs/<case name>_converge)");
   c.converge->add_option("--threads", v.threads, "OpenMP threads (default: all)")
       ->check(CLI::PositiveNumber);
+  add_processes(c.converge, v.processes, "level's run");
   c.converge->add_flag("--force", v.force, "overwrite an existing convergence directory");
 
   c.validate = app.add_subcommand(
       "validate", "run the validation cases and print a table of result against reference");
   c.validate->add_flag("--quick", c.quick,
                        "coarse resolution (minutes instead of tens of minutes)");
+  add_processes(c.validate, c.processes, "validation case");
 }
 
 void add_piv(CLI::App& app, Cli& c) {
@@ -276,7 +291,7 @@ int dispatch(const Cli& c) {
     if (*c.plot) return plot_run(c.run_dir);
     if (*c.sweep) return run_sweep(c.sweep_opt);
     if (*c.converge) return run_converge(c.converge_opt);
-    if (*c.validate) return run_validation(c.quick);
+    if (*c.validate) return run_validation(c.quick, c.processes);
     if (*c.piv) return run_piv(c.piv_opt);
     if (*c.regimes) return print_regime_table(c.regimes_opt);
     if (*c.reference) {
@@ -336,16 +351,22 @@ int main(int argc, char** argv) {
     return app.exit(e) == 0 ? exit_ok : exit_usage;
   }
   // `run` splits a case among the processes of an MPI launch; every other command would run
-  // whole in each of them and write the same files.
+  // whole in each of them and write the same files. The commands that start runs launch each
+  // on N processes themselves (--processes N).
   if (const int ranks = launched_ranks(); ranks > 1) {
     if (!*cli.run && !(*cli.bench && !cli.scaling.case_file.empty())) {
+      const bool starts_runs = *cli.sweep || *cli.converge || *cli.validate;
       if (launched_rank() == 0)
         fmt::print(stderr,
                    "granmps: error: started as one of {} MPI processes (mpirun -np {}); only "
-                   "`granmps run` runs distributed (and `granmps bench --case`): run this "
-                   "command without mpirun (or with -np 1) and give it threads with --threads "
-                   "N\n",
-                   ranks, ranks);
+                   "`granmps run` runs distributed (and `granmps bench --case`): {}\n",
+                   ranks, ranks,
+                   starts_runs ? fmt::format("run this command without mpirun and give it "
+                                             "--processes {} to launch each of its runs on {} "
+                                             "processes",
+                                             ranks, ranks)
+                               : std::string("run this command without mpirun (or with -np 1) "
+                                             "and give it threads with --threads N"));
       return exit_usage;
     }
     start_launched_mpi();

@@ -274,11 +274,11 @@ py::array_t<double> adopt(std::vector<T>&& v) {
   return py::array_t<double>({n, width}, data, owner);
 }
 
-py::dict read_frame(const std::string& file) {
+py::dict read_frame_dict(const std::string& file) {
   VtuFrame f;
   {
     py::gil_scoped_release release;
-    f = read_vtu(file);
+    f = granmps::read_frame(file);
   }
   py::dict out;
   out["time"] = f.time;
@@ -312,7 +312,7 @@ PYBIND11_MODULE(_core, m) {
         py::arg("force"), py::arg("quiet"), py::arg("verbose"), py::arg("progress"));
   m.def("restart", &restart, py::arg("run_dir"), py::arg("set"), py::arg("threads"),
         py::arg("quiet"), py::arg("verbose"), py::arg("progress"));
-  m.def("read_frame", &read_frame, py::arg("file"));
+  m.def("read_frame", &read_frame_dict, py::arg("file"));
   m.def("time_read_vtu", &time_read_vtu, py::arg("file"));
   m.def(
       "read_pvd", [](const std::string& file) { return read_pvd(file); }, py::arg("file"));

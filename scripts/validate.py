@@ -9,8 +9,11 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 EXE = os.environ.get("GRANMPS_EXE", os.path.join(ROOT, "build", "release", "granmps"))
 REF = os.path.join(ROOT, "tests", "data")  # copies of ../shared/reference
 QUICK = "--quick" in sys.argv[1:]
+# The MPI launcher of every run, "mpiexec -n N" (granmps validate --processes N), or none.
+LAUNCH = os.environ.get("GRANMPS_LAUNCH", "").split()
+RANKS = int(LAUNCH[-1]) if LAUNCH else 1
 OUT = os.path.join(os.environ.get("GRANMPS_VALIDATION_DIR", os.path.join(ROOT, "runs")),
-                   "validation_quick" if QUICK else "validation")
+                   ("validation_quick" if QUICK else "validation") + (f"_{RANKS}_processes" if RANKS > 1 else ""))
 
 
 def spacing_of(case):
@@ -23,10 +26,11 @@ def spacing_of(case):
 
 def run(case, name, *sets, coarsen=True):
     out = os.path.join(OUT, name)
-    cmd = [EXE, "run", os.path.join(ROOT, "cases", case), "--out", out, "--force", "--quiet"]
+    cmd = LAUNCH + [EXE, "run", os.path.join(ROOT, "cases", case), "--out", out, "--force", "--quiet"]
     if QUICK and coarsen:
         cmd += ["--set", f"numerics.spacing={2 * spacing_of(case)!r}"]
-    print(f"running {case}{' (quick: twice the spacing)' if QUICK and coarsen else ''} ...", file=sys.stderr,
+    print(f"running {case}{' (quick: twice the spacing)' if QUICK and coarsen else ''}"
+          f"{f' on {RANKS} processes' if RANKS > 1 else ''} ...", file=sys.stderr,
           flush=True)
     for s in sets:
         cmd += ["--set", s]
@@ -213,7 +217,14 @@ for t_k, u_ref in zip([2.0, 6.0, 10.0], startup):
 
 
 def read_vtu(path):
-    """The point arrays of a granmps VTU (raw appended data, 8-byte block sizes) by name."""
+    """The point arrays of a granmps VTU (raw appended data, 8-byte block sizes) by name; of a
+    distributed run's .pvtu, its pieces' arrays joined in the order it lists them."""
+    if path.endswith(".pvtu"):
+        out = {}
+        for source in re.findall(r'<Piece Source="([^"]+)"', open(path).read()):
+            for name, values in read_vtu(os.path.join(os.path.dirname(path), source)).items():
+                out.setdefault(name, []).extend(values)
+        return out
     data = open(path, "rb").read()
     head_end = data.index(b"<AppendedData")
     head = data[:head_end].decode()

@@ -46,6 +46,8 @@ TEST(Commands, OnlyRunRunsAsSeveralMpiProcesses) {
     EXPECT_EQ(rc, 1) << env << ": " << out;
     EXPECT_NE(out.find("2 MPI processes"), std::string::npos) << out;
     EXPECT_NE(out.find("only `granmps run` runs distributed"), std::string::npos) << out;
+    // sweep starts runs: the message says how to launch each of them distributed.
+    EXPECT_NE(out.find("--processes 2"), std::string::npos) << out;
     EXPECT_FALSE(fs::exists(dir)) << env;
   }
   // One rank is a plain run.

@@ -329,5 +329,50 @@ TEST(BadCases, EachIsRejectedWithAClearMessage) {
   EXPECT_GE(checked, 25);
 }
 
+// numerics.position_jitter: a seeded realisation of the lattice (the ensembles of docs/method.md,
+// Distributed runs). Each material particle moves by at most the amplitude per component, the
+// walls stay, the same seed gives the same bits and another seed another lattice.
+TEST(CaseBuild, PositionJitterIsSeededBoundedAndOnlyMovesTheMaterial) {
+  const std::string file = (source_dir / "cases" / "column_a1.25.toml").string();
+  struct Lattice {
+    std::vector<Vec<2>> x;
+    std::vector<std::int32_t> kind;
+  };
+  const auto build = [&](std::vector<std::string> sets) {
+    sets.push_back("numerics.spacing=5e-3");
+    ParticleSet<2> ps;
+    build_case<2>(parse_case(file, sets), ps);
+    return Lattice{ps.position(), ps.kind()};
+  };
+  const Lattice lattice = build({});
+  const Lattice a = build({"numerics.position_jitter=1e-3", "numerics.jitter_seed=7"});
+  const Lattice b = build({"numerics.position_jitter=1e-3", "numerics.jitter_seed=7"});
+  const Lattice c = build({"numerics.position_jitter=1e-3", "numerics.jitter_seed=8"});
+  ASSERT_EQ(a.x.size(), lattice.x.size());
+  double largest = 0.0, mean = 0.0;
+  std::size_t material = 0, differ = 0;
+  for (std::size_t i = 0; i < a.x.size(); ++i) {
+    for (int k = 0; k < 2; ++k) {
+      const double d = std::abs(a.x[i][k] - lattice.x[i][k]);
+      EXPECT_EQ(a.x[i][k], b.x[i][k]);
+      if (!is_fluid(a.kind[i])) {
+        EXPECT_EQ(d, 0.0) << "a wall particle moved";
+        continue;
+      }
+      largest = std::max(largest, d);
+      mean += d;
+      differ += a.x[i][k] != c.x[i][k] ? 1 : 0;
+    }
+    material += is_fluid(a.kind[i]) ? 1 : 0;
+  }
+  mean /= 2.0 * static_cast<double>(material);
+  const double amplitude = 1e-3 * 5e-3;
+  EXPECT_LE(largest, amplitude);
+  // Uniform in [-A, A]: the mean |d| is A/2; over 2 x 130 draws its standard error is
+  // A/sqrt(12 x 260) = 0.018 A, so 0.1 A is a bar of more than 5 standard errors.
+  EXPECT_NEAR(mean, 0.5 * amplitude, 0.1 * amplitude);
+  EXPECT_EQ(differ, 2 * material);
+}
+
 }  // namespace
 }  // namespace granmps

@@ -76,6 +76,35 @@ Box<D> case_domain(const CaseParams& p, const CaseExtent& e, int layers, double 
   return domain;
 }
 
+// splitmix64 (Steele, Lea & Flood 2014): a well-mixed 64-bit value of a counter, the same on
+// every platform, unlike the distributions of <random>.
+std::uint64_t splitmix64(std::uint64_t x) {
+  x += 0x9e3779b97f4a7c15ull;
+  x = (x ^ (x >> 30)) * 0xbf58476d1ce4e5b9ull;
+  x = (x ^ (x >> 27)) * 0x94d049bb133111ebull;
+  return x ^ (x >> 31);
+}
+
+// numerics.position_jitter: each material particle moves by a displacement uniform within
+// +-amplitude (m) per component, drawn from the seed and its id (the same for any order).
+template <int D>
+void jitter_material(ParticleSet<D>& ps, double amplitude, std::uint64_t seed) {
+  if (amplitude <= 0.0) return;
+  const auto& kind = ps.kind();
+  const auto& id = ps.integer("id");
+  auto& x = ps.position();
+  for (std::size_t i = 0; i < ps.size(); ++i) {
+    if (!is_fluid(kind[i])) continue;
+    for (int a = 0; a < D; ++a) {
+      const std::uint64_t counter =
+          (seed * 0x100000000ull + static_cast<std::uint32_t>(id[i])) * D +
+          static_cast<unsigned>(a);
+      const double u = static_cast<double>(splitmix64(counter) >> 11) * 0x1.0p-53;  // [0, 1)
+      x[i][a] += amplitude * (2.0 * u - 1.0);
+    }
+  }
+}
+
 template <int D>
 BuiltCase<D> build_case_unchecked(const CaseParams& p, ParticleSet<D>& ps) {
   BuiltCase<D> bc;
@@ -101,6 +130,8 @@ BuiltCase<D> build_case_unchecked(const CaseParams& p, ParticleSet<D>& ps) {
   CaseBuild<D> build{p, ps, s, info, info.spacing, layers, wall_layers, s.density * info.gravity};
   const CaseExtent extent = case_type(info.type).build(build);
   if (ps.size() == 0) p.fail("numerics.spacing", "no particle was created");
+  jitter_material(ps, info.spacing * p.number("numerics.position_jitter"),
+                  static_cast<std::uint64_t>(p.integer("numerics.jitter_seed")));
   if (s.tank_walls) {
     // The walls' particle ids follow the material's and the gates'. The memory check: all
     // the sites where all become particles; else the solver's two flags a brick of sites

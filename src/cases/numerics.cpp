@@ -163,6 +163,14 @@ std::vector<KeySpec> numerics_keys() {
       "which sites of the tank's walls are particles: near_material, those within two "
       "neighbour radii of the material (no operator reads the others: the same flow at the "
       "walls' cost of what the material touches); all, the whole tank (frames that show it)"));
+  k.push_back(number_key("numerics.position_jitter", "l0", 0.0, 0.0, 0.01,
+                         "displaces every material particle at the start by a seeded random "
+                         "amount, uniform within +-position_jitter l0 per component: one "
+                         "realisation of a flow that amplifies round-off, for an ensemble "
+                         "(sweep --vary numerics.jitter_seed=1,2,...); 0: the lattice as built"));
+  k.push_back(integer_key("numerics.jitter_seed", 1, 0, 2147483647.0,
+                          "the seed of numerics.position_jitter: the same seed, the same "
+                          "displacements"));
   return k;
 }
 

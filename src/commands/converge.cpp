@@ -264,9 +264,10 @@ int run_converge(const ConvergeOptions& opt) {
   const fs::path dir = opt.out_dir.empty() ? fs::path(default_run_dir(base).string() + "_converge")
                                            : fs::path(opt.out_dir);
   prepare_runs_directory(dir, opt.force, "convergence");
-  const int threads = opt.threads > 0 ? opt.threads : omp_get_num_procs();
-  fmt::print(stderr, "granmps converge: {} levels of {}, spacing ratio {}, {} thread{} -> {}\n",
-             opt.levels, opt.case_file, opt.ratio, threads, threads == 1 ? "" : "s", dir.string());
+  const int threads =
+      opt.threads > 0 ? opt.threads : std::max(1, omp_get_num_procs() / opt.processes);
+  fmt::print(stderr, "granmps converge: {} levels of {}, spacing ratio {}, {} -> {}\n", opt.levels,
+             opt.case_file, opt.ratio, workers(opt.processes, threads), dir.string());
   std::vector<fs::path> run_dirs;
   for (int k = 0; k < opt.levels; ++k) {
     run_dirs.push_back(dir / fmt::format("level_{}", k));
@@ -274,8 +275,8 @@ int run_converge(const ConvergeOptions& opt) {
                spacings[static_cast<std::size_t>(k)], counts[static_cast<std::size_t>(k)].material,
                counts[static_cast<std::size_t>(k)].total);
   }
-  const std::vector<int> status =
-      run_variants(opt.case_file, opt.sets, "numerics.spacing", spacings, run_dirs, 1, threads);
+  const std::vector<int> status = run_variants(opt.case_file, opt.sets, "numerics.spacing",
+                                               spacings, run_dirs, 1, threads, opt.processes);
   std::vector<Level> levels;
   bool all_ran = true;
   for (std::size_t k = 0; k < run_dirs.size(); ++k) {

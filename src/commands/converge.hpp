@@ -16,7 +16,8 @@ struct ConvergeOptions {
   double ratio = 2.0;
   std::vector<std::string> sets;  // overrides applied to every level
   std::string out_dir;            // empty: runs/<case name>_converge
-  int threads = 0;                // 0: all cores
+  int threads = 0;                // 0: all cores; per process with processes > 1
+  int processes = 1;              // MPI processes of each level's run (mpi_launcher)
   bool force = false;
 };
 

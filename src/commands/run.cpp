@@ -83,7 +83,7 @@ class CaseRun {
     if (!ranks_.root()) open_regimes(resume, false);  // the averages of its particles, no file
     if (!resume) solver_.refresh_diagnostics();
     stats_ = ranks_.summed(solver_.last_stats());
-    ParticleSet<D>& all = ranks_.whole(ps_, !resume);
+    ParticleSet<D>& all = ranks_.whole(ps_, false);
     ranks_.on_root([&] {
       fm_ = measure_flow(all, info_, density_);
       if (resume) return;
@@ -93,6 +93,7 @@ class CaseRun {
       st_.stop.add(0.0, fm_.kinetic_energy);
     });
     if (!resume) {
+      write_particles_frame();
       ++st_.frame;
       ++st_.series_rows;
     }
@@ -309,7 +310,9 @@ class CaseRun {
                          (info_.checkpoint_wall_interval > 0.0 &&
                           seconds_since(last_checkpoint_) >= info_.checkpoint_wall_interval));
     if (regimes_) regimes_->advance(ps_, dt);
-    ParticleSet<D>& all = ranks_.whole(ps_, frame_due || profile_due || checkpoint_due);
+    // The frames' particles come from each process (write_particles_frame): the walls are
+    // gathered for the profiles and the checkpoint.
+    ParticleSet<D>& all = ranks_.whole(ps_, profile_due || checkpoint_due);
     ranks_.on_root([&] {
       fm_ = measure_flow(all, info_, density_);
       st_.stop.add(t, fm_.kinetic_energy);
@@ -328,6 +331,7 @@ class CaseRun {
     }
     if (profile_due) ++st_.next_profile;
     if (frame_due) {
+      write_particles_frame();
       ++st_.frame;
       st_.next_output += info_.output_interval;
     }
@@ -335,19 +339,37 @@ class CaseRun {
     st_.phase_seconds[phase_count] += seconds_since(output0);
   }
 
-  // The frame st_.frame of the whole state (the caller counts it).
+  // The outputs of frame st_.frame that come from the whole state, on process 0: the surface,
+  // the interface and the grid (the caller counts it).
   void write_frame(const ParticleSet<D>& all) {
     if (column())
       write_surface(all, info_, solver_.time(),
                     dir_ / fmt::format("surface/h_{:05d}.csv", st_.frame));
     if (regimes_) regimes_->interface(all, solver_.time(), st_.frame);
-    if (info_.write_vtu) {
-      const std::string name = fmt::format("frames/frame_{:05d}.vtu", st_.frame);
-      write_vtu(dir_ / name, all, solver_.time());
-      pvd_.add(solver_.time(), name);
-    }
     if (grid_) grid_->write_frame(all, solver_.time(), st_.frame);
     verbose(fmt::format("frame {} at t = {} s", st_.frame, solver_.time()));
+  }
+
+  // The particles of frame st_.frame, in the .pvd: one .vtu, or, distributed, a .vtu piece of
+  // each process's particles and the .pvtu that lists them (docs/method.md, Distributed runs).
+  // Collective.
+  void write_particles_frame() {
+    if (!info_.write_vtu) return;
+    const double t = solver_.time();
+    const std::string stem = fmt::format("frame_{:05d}", st_.frame);
+    if (!ranks_.distributed()) {
+      write_vtu(dir_ / "frames" / (stem + ".vtu"), ps_, t);
+      pvd_.add(t, "frames/" + stem + ".vtu");
+      return;
+    }
+    const auto piece = [&](int rank) { return fmt::format("{}_p{}.vtu", stem, rank); };
+    ranks_.on_each([&] { write_vtu(dir_ / "frames" / piece(ranks_.rank()), ps_, t); });
+    ranks_.on_root([&] {
+      std::vector<std::string> pieces;
+      for (int r = 0; r < ranks_.size(); ++r) pieces.push_back(piece(r));
+      write_pvtu(dir_ / "frames" / (stem + ".pvtu"), ps_, pieces);
+      pvd_.add(t, "frames/" + stem + ".pvtu");
+    });
   }
 
   // A row of the time series of the whole state after a step of dt_used (the caller counts it).

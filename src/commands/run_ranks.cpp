@@ -1,5 +1,7 @@
 #include "commands/run_ranks.hpp"
 
+#include <fmt/format.h>
+
 #include <algorithm>
 
 #include "linear/amg.hpp"
@@ -129,12 +131,15 @@ bool RunRanks<D>::any(bool value) const {
 
 template <int D>
 void RunRanks<D>::agree_on(const std::string& failure) const {
-  int length = root() ? static_cast<int>(failure.size()) : 0;
-  MPI_Bcast(&length, 1, MPI_INT, 0, comm_);
-  if (length == 0) return;
-  std::string message = root() ? failure : std::string(static_cast<std::size_t>(length), ' ');
-  MPI_Bcast(message.data(), length, MPI_CHAR, 0, comm_);
-  throw SharedFailure(message);
+  int failing = failure.empty() ? size_ : rank_;
+  MPI_Allreduce(MPI_IN_PLACE, &failing, 1, MPI_INT, MPI_MIN, comm_);
+  if (failing == size_) return;
+  int length = static_cast<int>(failure.size());
+  MPI_Bcast(&length, 1, MPI_INT, failing, comm_);
+  std::string message =
+      rank_ == failing ? failure : std::string(static_cast<std::size_t>(length), ' ');
+  MPI_Bcast(message.data(), length, MPI_CHAR, failing, comm_);
+  throw SharedFailure(failing == 0 ? message : fmt::format("on process {}: {}", failing, message));
 }
 
 template <int D>

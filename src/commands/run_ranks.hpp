@@ -1,7 +1,8 @@
 // The processes of a run (issue #26; docs/method.md, Distributed runs): one, or those of an MPI
 // launch (mpirun -np R granmps run), which split the particles by space (Zoltan's RCB) and
 // split them again as the material spreads. Process 0 writes every output from the whole state,
-// gathered to it; the others step their share. On one process every call here is a pass-through.
+// gathered to it, but for the frames' particles, a piece from each process; the others step
+// their share. On one process every call here is a pass-through.
 #pragma once
 #include <mpi.h>
 
@@ -94,6 +95,20 @@ class RunRanks {
       }
     agree_on(failure);
   }
+  // Runs write on every process; a failure on any is thrown on every process as a SharedFailure
+  // naming the first failing process. On one process: write().
+  template <typename Write>
+  void on_each(Write&& write) {
+    if (!distributed()) return write();
+    std::string failure;
+    try {
+      write();
+    } catch (const std::exception& e) {
+      failure = e.what();
+      if (failure.empty()) failure = "an output failed";
+    }
+    agree_on(failure);
+  }
   // The writing process's value, on every process.
   bool from_root(bool value) const;
   // Sums over the processes, in place, on every process.
@@ -102,8 +117,9 @@ class RunRanks {
   bool any(bool value) const;
 
  private:
-  void agree_on(const std::string& failure) const;  // throws SharedFailure unless empty
-  void resplit(ParticleSet<D>& particles);          // RCB of every process's particles
+  // Throws SharedFailure with the first failing process's failure, unless every one is empty.
+  void agree_on(const std::string& failure) const;
+  void resplit(ParticleSet<D>& particles);  // RCB of every process's particles
 
   MPI_Comm comm_;
   int rank_ = 0, size_ = 1;

@@ -3,10 +3,13 @@
 #include <fmt/format.h>
 #include <omp.h>
 
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <limits>
 #include <map>
 #include <nlohmann/json.hpp>
+#include <numeric>
 #include <sstream>
 #include <stdexcept>
 
@@ -44,14 +47,15 @@ std::string file_safe(const std::string& v) {
 
 std::vector<int> run_variants(const std::string& case_file, const std::vector<std::string>& sets,
                               const std::string& key, const std::vector<std::string>& values,
-                              const std::vector<fs::path>& run_dirs, int jobs, int threads_each) {
+                              const std::vector<fs::path>& run_dirs, int jobs, int threads_each,
+                              int processes) {
   std::map<pid_t, std::size_t> running;
   std::vector<int> status(values.size(), -1);
   std::size_t next = 0;
   const auto start = [&](std::size_t i) {
-    std::vector<std::string> args = {
-        self_executable(),    "run",     case_file,   "--out",
-        run_dirs[i].string(), "--quiet", "--threads", std::to_string(threads_each)};
+    std::vector<std::string> args = mpi_launcher(processes);
+    args.insert(args.end(), {self_executable(), "run", case_file, "--out", run_dirs[i].string(),
+                             "--quiet", "--threads", std::to_string(threads_each)});
     for (const auto& s : sets) {
       args.push_back("--set");
       args.push_back(s);
@@ -72,6 +76,12 @@ std::vector<int> run_variants(const std::string& case_file, const std::vector<st
   return status;
 }
 
+std::string workers(int processes, int threads) {
+  const std::string t = fmt::format("{} thread{}", threads, threads == 1 ? "" : "s");
+  return processes > 1 ? fmt::format("{} MPI processes of {} each", processes, t)
+                       : fmt::format("{} each", t);
+}
+
 void prepare_runs_directory(const fs::path& dir, bool force, const char* what) {
   if (fs::exists(dir) && !fs::is_empty(dir)) {
     if (!force)
@@ -83,6 +93,34 @@ void prepare_runs_directory(const fs::path& dir, bool force, const char* what) {
 }
 
 namespace {
+
+// The mean, the standard deviation over the realisations and the standard error of the mean of
+// each figure of an ensemble's completed runs, on stdout and in dir/ensemble.csv (NaN where
+// fewer than two runs give the figure).
+void write_ensemble(const fs::path& dir, const std::vector<std::string>& figures,
+                    const std::vector<std::vector<double>>& samples) {
+  std::string csv = "figure,realisations,mean,std,standard_error\n";
+  fmt::print("{:>20} {:>12} {:>12} {:>12} {:>12}\n", "ensemble", "realisations", "mean", "std",
+             "s.e.");
+  for (std::size_t k = 0; k < figures.size(); ++k) {
+    const auto& v = samples[k];
+    const double n = static_cast<double>(v.size());
+    double mean = std::numeric_limits<double>::quiet_NaN(), std = mean;
+    if (v.size() >= 2) {
+      mean = std::accumulate(v.begin(), v.end(), 0.0) / n;
+      double ss = 0.0;
+      for (const double x : v) ss += (x - mean) * (x - mean);
+      std = std::sqrt(ss / (n - 1.0));
+    }
+    const double se = std / std::sqrt(n);
+    csv += fmt::format("{},{},{},{},{}\n", figures[k], v.size(), mean, std, se);
+    fmt::print("{:>20} {:>12} {:>12.5g} {:>12.3g} {:>12.3g}\n", figures[k], v.size(), mean, std,
+               se);
+  }
+  write_text_atomically(dir / "ensemble.csv", csv);
+  fmt::print("ensemble: {} (std over the realisations; s.e. = std / sqrt(n), of the mean)\n",
+             (dir / "ensemble.csv").string());
+}
 
 // The table: the varied value, then the key results of every run, on stdout and in
 // dir/sweep.csv, with a plot against aspect ratio when every run is a column. Returns whether
@@ -101,6 +139,9 @@ bool write_table(const fs::path& dir, const std::string& key,
   fmt::print("\n");
   bool all_ok = true;
   bool column = true;
+  // A sweep over the seed is an ensemble of realisations: the figures' statistics follow.
+  const bool ensemble = key == "numerics.jitter_seed";
+  std::vector<std::vector<double>> samples(figures.size());
   for (std::size_t i = 0; i < values.size(); ++i) {
     nlohmann::json s;
     try {
@@ -113,10 +154,12 @@ bool write_table(const fs::path& dir, const std::string& key,
     column = column && s.value("type", "") == "column";
     table += fmt::format("{},{}", values[i], st);
     fmt::print("{:>14} {:>10}", values[i], st);
-    for (const auto& f : figures) {
+    for (std::size_t k = 0; k < figures.size(); ++k) {
+      const std::string& f = figures[k];
       const bool num = s.contains(f) && s[f].is_number();
       table += num ? fmt::format(",{}", s[f].get<double>()) : std::string(",");
       fmt::print(" {:>20}", num ? fmt::format("{:.4g}", s[f].get<double>()) : "-");
+      if (num && st == "completed") samples[k].push_back(s[f].get<double>());
     }
     table += "\n";
     fmt::print("\n");
@@ -126,8 +169,9 @@ bool write_table(const fs::path& dir, const std::string& key,
   fmt::print(
       "runout = (L_inf - L0)/L0; final_height_over_L0 = H_inf/L0; stop_time_star in sqrt(H0/g); "
       "lengths in m, times in s.\n");
+  if (ensemble) write_ensemble(dir, figures, samples);
   std::fflush(stdout);
-  if (column) {
+  if (column && !ensemble) {
     if (plot_sweep(dir / "sweep.csv", dir / "sweep.png") == 0)
       fmt::print("plot: {}\n", (dir / "sweep.png").string());
   }
@@ -158,17 +202,15 @@ int run_sweep(const SweepOptions& opt) {
 
   const int budget = opt.threads > 0 ? opt.threads : omp_get_num_procs();
   const int jobs = std::max(1, std::min<int>(opt.jobs, static_cast<int>(values.size())));
-  const int threads_each = std::max(1, budget / jobs);
-  fmt::print(
-      stderr,
-      "granmps sweep: {} runs of {} over {} = {}, {} at a time with {} thread{} each -> {}\n",
-      values.size(), opt.case_file, key, opt.vary.substr(eq + 1), jobs, threads_each,
-      threads_each == 1 ? "" : "s", dir.string());
+  const int threads_each = std::max(1, budget / (jobs * opt.processes));
+  fmt::print(stderr, "granmps sweep: {} runs of {} over {} = {}, {} at a time with {} -> {}\n",
+             values.size(), opt.case_file, key, opt.vary.substr(eq + 1), jobs,
+             workers(opt.processes, threads_each), dir.string());
 
   std::vector<fs::path> run_dirs;
   for (const auto& v : values) run_dirs.push_back(dir / file_safe(fmt::format("{}={}", key, v)));
-  const std::vector<int> status =
-      run_variants(opt.case_file, opt.sets, key, values, run_dirs, jobs, threads_each);
+  const std::vector<int> status = run_variants(opt.case_file, opt.sets, key, values, run_dirs, jobs,
+                                               threads_each, opt.processes);
   return write_table(dir, key, values, run_dirs, status) ? exit_ok : exit_numerical;
 }
 

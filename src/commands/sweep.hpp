@@ -1,6 +1,8 @@
 // `granmps sweep CASE --vary key=v1,v2,...`: one run per value, one after another or side by side
 // within the thread budget, then a table across them (and, for column cases, runout and final
-// height against aspect ratio with Lube et al.'s laws).
+// height against aspect ratio with Lube et al.'s laws). A sweep over numerics.jitter_seed is an
+// ensemble of realisations: the table is followed by each figure's mean, standard deviation and
+// standard error (ensemble.csv).
 #pragma once
 #include <filesystem>
 #include <string>
@@ -15,16 +17,22 @@ struct SweepOptions {
   std::string out_dir;            // empty: runs/<case name>_sweep
   int threads = 0;                // total budget; 0: all cores
   int jobs = 1;                   // runs side by side
+  int processes = 1;              // MPI processes of each run (mpi_launcher)
   bool force = false;
 };
 
 // Runs `granmps run CASE --set SETS... --set key=value` for every value into run_dirs, `jobs` at
-// a time with threads_each threads each, printing a line on stderr as each starts and finishes
-// (sweep's and converge's progress); returns their exit statuses.
+// a time with threads_each threads each (on `processes` MPI processes each, through
+// mpi_launcher, with threads_each threads per process), printing a line on stderr as each starts
+// and finishes (sweep's and converge's progress); returns their exit statuses.
 std::vector<int> run_variants(const std::string& case_file, const std::vector<std::string>& sets,
                               const std::string& key, const std::vector<std::string>& values,
                               const std::vector<std::filesystem::path>& run_dirs, int jobs,
-                              int threads_each);
+                              int threads_each, int processes);
+
+// How each run of a sweep or convergence study works, for its first line: "2 threads each", or
+// "2 MPI processes of 1 thread each".
+std::string workers(int processes, int threads);
 
 // Creates dir for a set of runs; an existing non-empty one is removed with `force`, else it is
 // an error naming `what` and --force.

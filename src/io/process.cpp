@@ -7,8 +7,10 @@
 #include <unistd.h>
 
 #include <cerrno>
+#include <cstdlib>
 #include <cstring>
 #include <filesystem>
+#include <sstream>
 #include <stdexcept>
 
 extern char** environ;
@@ -46,6 +48,20 @@ int run_external(const std::vector<std::string>& argv) {
 
 std::string self_executable() {
   return std::filesystem::read_symlink("/proc/self/exe").string();
+}
+
+std::vector<std::string> mpi_launcher(int processes) {
+  if (processes <= 1) return {};
+  const char* env = std::getenv("GRANMPS_MPIEXEC");
+  std::vector<std::string> words;
+  std::istringstream in(env ? env : "mpiexec");
+  for (std::string w; in >> w;) words.push_back(w);
+  if (words.empty())
+    throw std::runtime_error(
+        "GRANMPS_MPIEXEC is set but blank: give the MPI launcher, e.g. "
+        "\"mpiexec --oversubscribe\", or unset it for \"mpiexec\"");
+  words.insert(words.end(), {"-n", std::to_string(processes)});
+  return words;
 }
 
 }  // namespace granmps

@@ -26,4 +26,9 @@ int run_external(const std::vector<std::string>& argv);
 // The path of the running granmps executable (to start granmps runs as children).
 std::string self_executable();
 
+// The command that starts a child on `processes` MPI processes, to put before its argv: empty for
+// one; else the words of $GRANMPS_MPIEXEC (default "mpiexec", e.g. "mpiexec --oversubscribe")
+// and "-n N". A blank $GRANMPS_MPIEXEC is std::runtime_error.
+std::vector<std::string> mpi_launcher(int processes);
+
 }  // namespace granmps

@@ -110,7 +110,7 @@ int render_run(const fs::path& run_dir, const std::string& field_name, RenderVie
     for (const auto& [time, file] : entries) {
       FrameExtent extent;
       try {
-        extent = frame_extent(read_vtu(run_dir / file), options);
+        extent = frame_extent(read_frame(run_dir / file), options);
       } catch (const std::invalid_argument& e) {  // a view the frame cannot show
         return error(fmt::format("{}: {}", (run_dir / file).string(), e.what()), exit_usage);
       }
@@ -137,7 +137,7 @@ int render_run(const fs::path& run_dir, const std::string& field_name, RenderVie
       fmt::print(stderr, "granmps render: {} frames of {} -> {}\n", entries.size(), stem,
                  pictures.string());
     for (std::size_t i = 0; i < entries.size(); ++i)
-      render_frame_png(read_vtu(run_dir / entries[i].second), options,
+      render_frame_png(read_frame(run_dir / entries[i].second), options,
                        pictures / fmt::format("{}_{:05d}.png", stem, i));
 
     const fs::path movie = pictures / (stem + ".mp4");

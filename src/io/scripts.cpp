@@ -56,9 +56,12 @@ int plot_convergence(const fs::path& table_csv, const fs::path& out_png) {
   return run_script(plot_script, {"--converge", table_csv.string(), "--output", out_png.string()});
 }
 
-int run_validation(bool quick) {
-  // The script runs this very executable on the validation cases.
+int run_validation(bool quick, int processes) {
+  // The script runs this very executable on the validation cases, behind the MPI launcher.
   ::setenv("GRANMPS_EXE", self_executable().c_str(), 1);
+  std::string launcher;
+  for (const auto& w : mpi_launcher(processes)) launcher += (launcher.empty() ? "" : " ") + w;
+  ::setenv("GRANMPS_LAUNCH", launcher.c_str(), 1);
   return run_script(validation_script,
                     quick ? std::vector<std::string>{"--quick"} : std::vector<std::string>{});
 }

@@ -25,8 +25,9 @@ int plot_sweep(const std::filesystem::path& table_csv, const std::filesystem::pa
 // Returns as plot_run.
 int plot_convergence(const std::filesystem::path& table_csv, const std::filesystem::path& out_png);
 
-// `granmps validate [--quick]`: runs scripts/validate.py with this executable; it prints a table
-// of result against reference and exits 0 when every row holds.
-int run_validation(bool quick);
+// `granmps validate [--quick] [--processes N]`: runs scripts/validate.py with this executable,
+// each case on N MPI processes (mpi_launcher) where N > 1; it prints a table of result against
+// reference and exits 0 when every row holds.
+int run_validation(bool quick, int processes);
 
 }  // namespace granmps

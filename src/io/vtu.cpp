@@ -55,6 +55,23 @@ std::string xml_escape(std::string_view s) {
   return out;
 }
 
+namespace {
+
+// Calls scalar(field), vector(field) and integer(field) for every field that a frame holds as
+// point data (Output::yes; the positions are the Points), in the order of the file.
+template <int D, typename Scalar, typename Vector, typename Integer>
+void for_each_point_field(const ParticleSet<D>& ps, Scalar&& scalar, Vector&& vector,
+                          Integer&& integer) {
+  for (const auto& f : ps.scalars())
+    if (f.output == Output::yes) scalar(f);
+  for (const auto& f : ps.vectors())
+    if (f.output == Output::yes && &f.data != &ps.position()) vector(f);
+  for (const auto& f : ps.ints())
+    if (f.output == Output::yes) integer(f);
+}
+
+}  // namespace
+
 template <int D>
 void write_vtu(const std::filesystem::path& file, const ParticleSet<D>& ps, double time) {
   const std::size_t n = ps.size();
@@ -65,22 +82,20 @@ void write_vtu(const std::filesystem::path& file, const ParticleSet<D>& ps, doub
   });
 
   std::string point_data;
-  for (const auto& f : ps.scalars()) {
-    if (f.output != Output::yes) continue;
-    point_data +=
-        arrays.add<double>(f.name, 1, n, [&f](std::ostream& out) { write_raw(out, f.data); });
-  }
-  for (const auto& f : ps.vectors()) {
-    // Positions are the Points already.
-    if (f.output != Output::yes || &f.data == &ps.position()) continue;
-    point_data += arrays.add<double>(
-        f.name, 3, n, [&f](std::ostream& out) { write_raw(out, padded_to_3(f.data)); });
-  }
-  for (const auto& f : ps.ints()) {
-    if (f.output != Output::yes) continue;
-    point_data +=
-        arrays.add<std::int32_t>(f.name, 1, n, [&f](std::ostream& out) { write_raw(out, f.data); });
-  }
+  for_each_point_field(
+      ps,
+      [&](const auto& f) {
+        point_data +=
+            arrays.add<double>(f.name, 1, n, [&f](std::ostream& out) { write_raw(out, f.data); });
+      },
+      [&](const auto& f) {
+        point_data += arrays.add<double>(
+            f.name, 3, n, [&f](std::ostream& out) { write_raw(out, padded_to_3(f.data)); });
+      },
+      [&](const auto& f) {
+        point_data += arrays.add<std::int32_t>(f.name, 1, n,
+                                               [&f](std::ostream& out) { write_raw(out, f.data); });
+      });
 
   const std::string points_xml = arrays.add<double>(
       "Points", 3, n, [&ps](std::ostream& out) { write_raw(out, padded_to_3(ps.position())); });
@@ -115,7 +130,38 @@ void write_vtu(const std::filesystem::path& file, const ParticleSet<D>& ps, doub
   });
 }
 
+template <int D>
+void write_pvtu(const std::filesystem::path& file, const ParticleSet<D>& ps,
+                const std::vector<std::string>& pieces) {
+  std::string point_data;
+  const auto declare = [&](const std::string& name, const char* type, int components) {
+    point_data += fmt::format("<PDataArray type=\"{}\" Name=\"{}\" NumberOfComponents=\"{}\"/>\n",
+                              type, xml_escape(name), components);
+  };
+  for_each_point_field(
+      ps, [&](const auto& f) { declare(f.name, "Float64", 1); },
+      [&](const auto& f) { declare(f.name, "Float64", 3); },
+      [&](const auto& f) { declare(f.name, "Int32", 1); });
+  std::string sources;
+  for (const auto& p : pieces) sources += fmt::format("<Piece Source=\"{}\"/>\n", xml_escape(p));
+  const std::string text = fmt::format(
+      "<?xml version=\"1.0\"?>\n"
+      "<VTKFile type=\"PUnstructuredGrid\" version=\"1.0\" byte_order=\"LittleEndian\" "
+      "header_type=\"UInt64\">\n"
+      "<PUnstructuredGrid GhostLevel=\"0\">\n"
+      "<PPointData>\n{}</PPointData>\n"
+      "<PPoints>\n<PDataArray type=\"Float64\" NumberOfComponents=\"3\"/>\n</PPoints>\n"
+      "{}</PUnstructuredGrid>\n"
+      "</VTKFile>\n",
+      point_data, sources);
+  write_text_atomically(file, text);
+}
+
 template void write_vtu<2>(const std::filesystem::path&, const ParticleSet<2>&, double);
 template void write_vtu<3>(const std::filesystem::path&, const ParticleSet<3>&, double);
+template void write_pvtu<2>(const std::filesystem::path&, const ParticleSet<2>&,
+                            const std::vector<std::string>&);
+template void write_pvtu<3>(const std::filesystem::path&, const ParticleSet<3>&,
+                            const std::vector<std::string>&);
 
 }  // namespace granmps

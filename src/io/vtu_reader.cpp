@@ -2,6 +2,7 @@
 
 #include "io/atomic_file.hpp"
 
+#include <algorithm>
 #include <bit>
 #include <charconv>
 #include <cstdint>
@@ -297,6 +298,57 @@ VtuFrame read_vtu(const fs::path& file) {
   if (close == std::string::npos || text.find("</VTKFile>", close) == std::string::npos)
     fail(file, "truncated: no </AppendedData></VTKFile> after the data");
   return frame;
+}
+
+VtuFrame read_frame(const fs::path& file) {
+  if (file.extension() != ".pvtu") return read_vtu(file);
+  const std::string text = read_file(file);
+  std::vector<std::string> pieces;
+  bool grid = false, closed = false;
+  for (const Tag& t : scan_tags(file, text)) {
+    if (t.name == "VTKFile") {
+      expect_attribute(file, t, "type", "PUnstructuredGrid");
+    } else if (t.name == "PUnstructuredGrid") {
+      grid = true;
+    } else if (t.name == "/PUnstructuredGrid") {
+      closed = true;
+    } else if (t.name == "Piece") {
+      if (!grid || closed) fail(file, "<Piece> outside <PUnstructuredGrid>");
+      pieces.push_back(required(file, t, "Source"));
+    }
+  }
+  if (!grid) fail(file, "no <PUnstructuredGrid> element");
+  if (!closed) fail(file, "truncated: no </PUnstructuredGrid>");
+  if (pieces.empty()) fail(file, "lists no <Piece>");
+  VtuFrame whole;
+  for (std::size_t k = 0; k < pieces.size(); ++k) {
+    const fs::path piece_file = file.parent_path() / pieces[k];
+    VtuFrame piece = read_vtu(piece_file);
+    if (k == 0) {
+      whole = std::move(piece);
+      continue;
+    }
+    const auto mismatch = [&](std::string_view what) {
+      fail(file, fmt::format("piece {} ({}) {} piece 0's", k, piece_file.string(), what));
+    };
+    if (piece.time != whole.time) mismatch("has another TimeValue than");
+    const auto same_names = [](const auto& a, const auto& b) {
+      return std::equal(a.begin(), a.end(), b.begin(), b.end(),
+                        [](const auto& x, const auto& y) { return x.first == y.first; });
+    };
+    if (!same_names(piece.scalars, whole.scalars) || !same_names(piece.vectors, whole.vectors))
+      mismatch("holds other point data arrays than");
+    whole.points.insert(whole.points.end(), piece.points.begin(), piece.points.end());
+    for (auto& [name, v] : whole.scalars) {
+      const auto& add = piece.scalars.at(name);
+      v.insert(v.end(), add.begin(), add.end());
+    }
+    for (auto& [name, v] : whole.vectors) {
+      const auto& add = piece.vectors.at(name);
+      v.insert(v.end(), add.begin(), add.end());
+    }
+  }
+  return whole;
 }
 
 std::vector<std::pair<double, std::string>> read_pvd(const fs::path& file) {

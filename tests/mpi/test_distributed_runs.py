@@ -20,6 +20,8 @@ process killed with SIGKILL stops the launch, whose checkpoint then continues th
 """
 import json
 import os
+import re
+import shutil
 import signal
 import subprocess
 import time
@@ -97,6 +99,48 @@ def test_column_deposit_as_on_one_process(column_runs):
         assert relative(a[name], b[name]) < SPREAD, (name, a[name], b[name])
     # The balance through the collapse (issue #26: the largest within 15% of the mean).
     assert b["balance"]["material_largest_over_mean_max"] < 1.15
+
+
+def test_frames_are_a_piece_from_each_process(column_runs):
+    # Distributed, each frame is a .pvtu of one .vtu piece per process (issue #26), which the
+    # readers join: granmps render draws every frame, and the pieces hold every particle once.
+    two = column_runs / "two"
+    pvd = (two / "frames.pvd").read_text()
+    frames = re.findall(r'file="([^"]+)"', pvd)
+    assert frames and all(f.endswith(".pvtu") for f in frames), frames[:3]
+    last = (two / frames[-1]).read_text()
+    pieces = re.findall(r'<Piece Source="([^"]+)"', last)
+    assert len(pieces) == 2, last
+    points = sum(int(re.search(r'NumberOfPoints="(\d+)"',
+                               (two / "frames" / p).read_text(errors="replace")).group(1))
+                 for p in pieces)
+    assert points == summary(two)["particles"]
+    shutil.rmtree(two / "pictures", ignore_errors=True)
+    subprocess.run([EXE, "render", str(two), "--quiet"], env=ENV, check=True, timeout=600)
+    assert len(list((two / "pictures").glob("*.png"))) >= len(frames)
+
+
+def test_sweep_and_converge_launch_each_run_on_two_processes(tmp_path):
+    # sweep --processes 2 starts each run as `mpiexec -n 2 granmps run` ($GRANMPS_MPIEXEC).
+    env = dict(ENV, GRANMPS_MPIEXEC=f"{MPIEXEC} --oversubscribe")
+    case = [str(SOURCE / "cases/column_a1.25.toml"), "--set", "numerics.spacing=5e-3"]
+    command = [EXE, "sweep"] + case + ["--vary", "case.end_time=0.05,0.1", "--processes", "2",
+                                      "--threads", "2", "--out", str(tmp_path / "sweep")]
+    result = subprocess.run(command, env=env, capture_output=True, text=True, timeout=600)
+    assert result.returncode == 0, result.stderr
+    assert "2 MPI processes of 1 thread each" in result.stderr
+    for value in ("0.05", "0.1"):
+        s = summary(tmp_path / "sweep" / f"case.end_time_{value}")
+        assert s["processes"] == 2 and s["status"] == "completed"
+    table = (tmp_path / "sweep" / "sweep.csv").read_text().splitlines()
+    assert len(table) == 3 and all(",completed," in row for row in table[1:])
+    command = [EXE, "converge"] + case + ["--set", "case.end_time=0.05", "--levels", "2",
+                                         "--processes", "2", "--threads", "1",
+                                         "--out", str(tmp_path / "converge")]
+    result = subprocess.run(command, env=env, capture_output=True, text=True, timeout=600)
+    assert result.returncode == 0, result.stderr
+    for level in (0, 1):
+        assert summary(tmp_path / "converge" / f"level_{level}")["processes"] == 2
 
 
 def test_dambreak_front_as_on_one_process(tmp_path):
