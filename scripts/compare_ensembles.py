@@ -7,8 +7,9 @@ A sweep directory holds one run directory per realisation (`granmps sweep CASE -
 numerics.position_jitter=1e-5 --vary numerics.jitter_seed=1,2,...`, docs/method.md, Distributed
 runs), for example one sweep on one process and one with `--processes 2`. For each ensemble the
 script prints the mean, the standard deviation over realisations and the standard error of the
-mean of the runout (L_inf - L0)/L0, the final height H_inf/L0, the stop time t* and the front
-x_f/L0 at the times t* given (default 1, 2, 3, 5, 10 t*, t* = t / sqrt(H0/g)), then the relative
+mean of the final front x_f/L0 and height/L0 (L0: a column's length, a tank case's column width),
+the runout (L_inf - L0)/L0 and the stop time t* where the summary gives them, and the front
+x_f/L0 at the times t* given (default 1, 2, 3, 5, 10; t* as timeseries.csv's t_star), then the relative
 difference of the two means and its standard error, and the time mean over the front histories
 of |mean x_f,B - mean x_f,A| / mean x_f,A. Needs only the Python standard library.
 """
@@ -69,11 +70,15 @@ def main(argv):
     if len(args) != 2:
         fail("usage: compare_ensembles.py SWEEP_A SWEEP_B [--times T1,T2,...]")
     ensembles = [realisations(Path(a)) for a in args]
-    length = ensembles[0][0][0]["L0_m"]
+    first = ensembles[0][0][0]
+    length = first.get("L0_m", first.get("column_width_m"))  # a column's L0, a tank's width
 
     def figures(runs):
-        out = {name: [s.get(name) for s, _ in runs]
-               for name in ("runout", "final_height_over_L0", "stop_time_star")}
+        out = {"final front x_f / L0": [s["front_m"] / length for s, _ in runs],
+               "final height / L0": [s["height_m"] / length for s, _ in runs]}
+        for name in ("runout", "stop_time_star"):
+            if name in first:
+                out[name] = [s.get(name) for s, _ in runs]
         for t in times:
             out[f"front at t* = {t:g} (L0)"] = [front_at(rows, t) / length for _, rows in runs]
         return out
@@ -101,7 +106,7 @@ def main(argv):
     worst = max(abs(y - x) / x for x, y in zip(mean_a, mean_b))
     print(f"front history, t* in (0, {end:.3g}]: time mean of |mean B - mean A| / mean A = "
           f"{100 * l1:.2f}%, largest {100 * worst:.2f}%")
-    print("runout = (L_inf - L0)/L0; H_inf in L0; times t* = t / sqrt(H0/g); std over the "
+    print("runout = (L_inf - L0)/L0; lengths in L0; t* as timeseries.csv's t_star; std over the "
           "realisations; s.e. = std / sqrt(n), of the mean; the last s.e. is that of B/A - 1.")
 
 

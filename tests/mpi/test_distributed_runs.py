@@ -209,9 +209,14 @@ def test_checkpoint_restarts_on_another_number_of_processes(tmp_path, column_run
         # The time series continues the first part's rows: one row per step, none twice.
         rows = series(run_dir)
         assert all(b["t_s"] > a["t_s"] for a, b in zip(rows, rows[1:]))
-        # Within the realisations' spread of the uninterrupted run's (the docstring).
-        for name in ("final_height_over_L0", "runout"):
-            assert relative(s[name], whole[name]) < SPREAD, (name, s[name], whole[name])
+        # Issue #26: within 0.5% of the uninterrupted run on the first part's processes. The
+        # restart is exact; what follows sums in another order, at t* = 5, as the deposit
+        # stops, so the roundoff has little flow left to grow in (measured at 40 across, the
+        # shipped spacing: 0.01% in the runout, 0.00% in H_inf and the stop time).
+        uninterrupted = summary(column_runs / ("two" if first == 2 else "one"))
+        for name in ("final_height_over_L0", "runout", "stop_time_star"):
+            assert relative(s[name], uninterrupted[name]) < 0.005, (name, s[name],
+                                                                      uninterrupted[name])
 
 
 def test_a_killed_process_stops_the_launch_and_the_checkpoint_continues(tmp_path):
