@@ -190,7 +190,19 @@ void add_sweep_and_validate(CLI::App& app, Cli& c) {
       ->check(CLI::Range(1.05, 4.0));
   c.converge->add_option("--set", v.sets, "override a key at every level: key=value (repeatable)");
   c.converge->add_option("--out", v.out_dir, "directory (default runs/<case name>_converge)");
-  c.converge->add_option("--threads", v.threads, "OpenMP threads (default: all)")
+  c.converge->add_option("--threads", v.threads, "total OpenMP threads (default: all)")
+      ->check(CLI::PositiveNumber);
+  c.converge
+      ->add_option("--samples", v.samples,
+                   "realisations a level (default 1): seeds 1..S of numerics.jitter_seed, each "
+                   "start moved by at most --jitter l0; the figures are their means, with "
+                   "standard errors")
+      ->check(CLI::Range(1, 1000));
+  c.converge
+      ->add_option("--jitter", v.jitter,
+                   "numerics.position_jitter of the realisations, in l0 (default 1e-5)")
+      ->check(CLI::Range(1e-12, 0.01));
+  c.converge->add_option("--jobs", v.jobs, "realisations side by side, sharing the threads")
       ->check(CLI::PositiveNumber);
   add_processes(c.converge, v.processes, "level's run");
   c.converge->add_flag("--force", v.force, "overwrite an existing convergence directory");

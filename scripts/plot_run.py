@@ -392,9 +392,16 @@ def plot_convergence(table, out):
 
     across = np.array([num(r, "across_L0") for r in levels])
     fig, axes = plt.subplots(2, 2, figsize=(12, 8.5), constrained_layout=True)
-    for ax, key, label in ((axes[0][0], "runout", "runout (x_f − L₀) / L₀ (-)"),
-                           (axes[0][1], "final_height_over_L0", "final height H_∞ / L₀ (-)")):
-        ax.semilogx(across, [num(r, key) for r in levels], "o-", label="granmps")
+    for ax, key, error, label in (
+            (axes[0][0], "runout", "runout_stderr", "runout (x_f − L₀) / L₀ (-)"),
+            (axes[0][1], "final_height_over_L0", "height_stderr", "final height H_∞ / L₀ (-)")):
+        errors = [num(r, error) for r in levels]
+        samples = max(int(num(r, "samples")) if np.isfinite(num(r, "samples")) else 1 for r in levels)
+        ax.errorbar(across, [num(r, key) for r in levels],
+                    yerr=[e if np.isfinite(e) else 0.0 for e in errors], fmt="o-", capsize=4,
+                    label="granmps" if samples == 1 else
+                    f"granmps, mean of {samples} realisations ± standard error")
+        ax.set_xscale("log")
         rich = num(extra.get("richardson", {}), key)
         order = num(extra.get("observed_order", {}), key)
         if np.isfinite(rich):
@@ -408,16 +415,25 @@ def plot_convergence(table, out):
     for r in levels:
         run = table.parent / f"level_{r['level']}"
         name = f"{num(r, 'across_L0'):.0f} across"
-        summary = read_json(run / "summary.json") if (run / "summary.json").exists() else {}
+        # A level of realisations (converge --samples): their mean front and surface, beside
+        # the sample_S runs.
+        ensemble = (run / "mean_front.csv").exists()
+        first = run / "sample_1" if ensemble else run
+        summary = read_json(first / "summary.json") if (first / "summary.json").exists() else {}
         L0 = number_in(summary, "L0_m") or number_in(summary, "column_width_m")
         t_unit = number_in(summary, "time_unit_s") or 1.0
-        if (run / "timeseries.csv").exists() and L0:
-            series = read_csv(run / "timeseries.csv")
-            ax_f.plot(series["t_s"] / t_unit, (series["front_m"] - L0) / L0, label=name)
-        surfaces = sorted((run / "surface").glob("h_*.csv")) if (run / "surface").is_dir() else []
+        front = run / "mean_front.csv" if ensemble else run / "timeseries.csv"
+        if front.exists() and L0:
+            series = read_csv(front)
+            ax_f.plot(series["t_s"] / t_unit, (series["front_m"] - L0) / L0,
+                      label=name + (" (mean)" if ensemble else ""))
+        if ensemble:
+            surfaces = [run / "mean_surface.csv"] if (run / "mean_surface.csv").exists() else []
+        else:
+            surfaces = sorted((run / "surface").glob("h_*.csv")) if (run / "surface").is_dir() else []
         if surfaces and L0:
             h = read_csv(surfaces[-1])
-            ax_s.plot(h["x_m"] / L0, h["h_m"] / L0, label=name)
+            ax_s.plot(h["x_m"] / L0, h["h_m"] / L0, label=name + (" (mean)" if ensemble else ""))
     ax_f.set_xlabel("t / √(H₀/g) (-)" if levels else "t")
     ax_f.set_ylabel("runout (x_f − L₀) / L₀ (-)")
     ax_f.set_title("front histories")

@@ -5,6 +5,9 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <array>
+#include <tuple>
+
 #include <fmt/format.h>
 
 #include "commands/bench.hpp"
@@ -131,6 +134,42 @@ TEST(Commands, ConvergeWritesTheTableAndThePlot) {
   EXPECT_LT(t["surface_l1"][1], 0.2);
   EXPECT_TRUE(std::isnan(t["runout"][2]));  // two levels give no order
   EXPECT_GT(fs::file_size(dir / "converge.png"), 10000u);
+  fs::remove_all(dir);
+}
+
+// converge --samples: each level is the mean of its realisations (numerics.jitter_seed = 1, 2),
+// with the standard error of that mean: the table's runout and H_inf are the means of the
+// samples' summaries (to the digits the CSV holds), their standard errors those of two values
+// (|a - b| / 2), and the level's mean front history is written for the plot.
+TEST(Commands, ConvergeSamplesAreMeansOfSeededRealisations) {
+  const fs::path dir = fs::temp_directory_path() / fmt::format("granmps_cmd_convs_{}", ::getpid());
+  const auto [rc, out] = shell(
+      fmt::format("{} converge {}/cases/column_a1.25.toml --levels 2 --samples 2 --jobs 2 --set "
+                  "numerics.spacing=1e-2 --set case.end_time=0.3 --out {} --force --threads 2",
+                  kExe.string(), kSourceDir.string(), dir.string()));
+  ASSERT_EQ(rc, 0) << out;
+  const Table t = parse_csv(slurp(dir / "converge.csv"), "converge.csv");
+  for (std::size_t k = 0; k < 2; ++k) {
+    const fs::path level = dir / fmt::format("level_{}", k);
+    std::array<nlohmann::json, 2> s;
+    for (std::size_t i = 0; i < 2; ++i)
+      s[i] = nlohmann::json::parse(slurp(level / fmt::format("sample_{}/summary.json", i + 1)));
+    for (int i = 1; i <= 2; ++i)
+      EXPECT_NE(slurp(level / fmt::format("sample_{}/case.toml", i))
+                    .find(fmt::format("jitter_seed = {}", i)),
+                std::string::npos);
+    EXPECT_EQ(t["samples"][k], 2.0);
+    for (const auto& [column, error, key] :
+         {std::tuple{"runout", "runout_stderr", "runout"},
+          std::tuple{"final_height_over_L0", "height_stderr", "final_height_over_L0"}}) {
+      const double a = s[0][key].get<double>(), b = s[1][key].get<double>();
+      EXPECT_NEAR(t[column][k], 0.5 * (a + b), 1e-12) << column;
+      EXPECT_NEAR(t[error][k], 0.5 * std::abs(a - b), 1e-12) << error;
+    }
+    EXPECT_TRUE(fs::exists(level / "mean_front.csv"));
+    EXPECT_TRUE(fs::exists(level / "mean_surface.csv"));
+  }
+  EXPECT_GT(t["runout_change_stderr"][1], 0.0);
   fs::remove_all(dir);
 }
 

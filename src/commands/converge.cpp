@@ -36,10 +36,95 @@ struct Level {
   std::size_t material = 0;
   std::string status = "no summary";
   double runout = nan, tip_runout = nan, height = nan, stop = nan, wall = nan;
+  // Over the realisations of a level: how many, and the standard errors of the means.
+  int samples = 1;
+  double runout_se = nan, height_se = nan, stop_se = nan;
   CsvTable series;   // t_s, front_m, ...
   CsvTable surface;  // the final h(x): x_m, h_m (columns only)
   double L0 = nan, H0 = nan;
 };
+
+// The mean of a figure over the realisations and its standard error (NaN where fewer than two
+// give it).
+std::pair<double, double> mean_and_error(const std::vector<Level>& runs, double Level::*figure) {
+  std::vector<double> v;
+  for (const Level& r : runs)
+    if (!std::isnan(r.*figure)) v.push_back(r.*figure);
+  if (v.size() < 2) return {v.size() == 1 ? v[0] : nan, nan};
+  const double n = static_cast<double>(v.size());
+  double mean = 0.0, ss = 0.0;
+  for (const double x : v) mean += x / n;
+  for (const double x : v) ss += (x - mean) * (x - mean);
+  return {mean, std::sqrt(ss / (n - 1.0) / n)};
+}
+
+// h(x) of a final surface, linear between its bins and zero outside them.
+double surface_at(const CsvTable& s, double x) {
+  const auto &xs = s["x_m"], &hs = s["h_m"];
+  if (xs.empty() || x < xs.front() || x > xs.back()) return 0.0;
+  return interpolate(xs, hs, x);
+}
+
+// A level of several realisations: the means of its figures with their standard errors, the
+// mean front history (on the first realisation's rows) and the mean final surface (on a grid of
+// a quarter spacing). Completed where every realisation completed.
+Level mean_level(const std::vector<Level>& runs) {
+  Level lv = runs.front();
+  lv.samples = static_cast<int>(runs.size());
+  for (const Level& r : runs)
+    if (r.status != "completed") lv.status = r.status;
+  std::tie(lv.runout, lv.runout_se) = mean_and_error(runs, &Level::runout);
+  std::tie(lv.height, lv.height_se) = mean_and_error(runs, &Level::height);
+  std::tie(lv.stop, lv.stop_se) = mean_and_error(runs, &Level::stop);
+  lv.tip_runout = mean_and_error(runs, &Level::tip_runout).first;
+  lv.wall = mean_and_error(runs, &Level::wall).first;
+  const bool histories =
+      std::all_of(runs.begin(), runs.end(), [](const Level& r) { return r.series.rows() >= 2; });
+  if (histories) {
+    const std::vector<double>& t = runs.front().series["t_s"];
+    std::vector<double> front(t.size(), 0.0);
+    for (const Level& r : runs) {
+      const std::vector<double>& ts = r.series["t_s"];
+      for (std::size_t i = 0; i < t.size(); ++i)  // a run a step short ends at its last row
+        front[i] += interpolate(ts, r.series["front_m"], std::clamp(t[i], ts.front(), ts.back())) /
+                    static_cast<double>(runs.size());
+    }
+    lv.series = CsvTable{{"t_s", "front_m"}, {t, front}};
+  }
+  const bool surfaces =
+      std::all_of(runs.begin(), runs.end(), [](const Level& r) { return r.surface.rows() >= 2; });
+  if (surfaces) {
+    double lo = runs.front().surface["x_m"].front(), hi = runs.front().surface["x_m"].back();
+    for (const Level& r : runs) {
+      lo = std::min(lo, r.surface["x_m"].front());
+      hi = std::max(hi, r.surface["x_m"].back());
+    }
+    std::vector<double> xs, hs;
+    for (double x = lo; x <= hi + 1e-12; x += 0.25 * lv.spacing) {
+      double h = 0.0;
+      for (const Level& r : runs) h += surface_at(r.surface, x) / static_cast<double>(runs.size());
+      xs.push_back(x);
+      hs.push_back(h);
+    }
+    lv.surface = CsvTable{{"x_m", "h_m"}, {xs, hs}};
+  }
+  return lv;
+}
+
+// The mean front history and final surface of a level of realisations, beside them (for the
+// plot: mean_front.csv, mean_surface.csv).
+void write_means(const fs::path& level_dir, const Level& lv) {
+  const auto interleaved = [](const CsvTable& t) {
+    std::vector<double> v;
+    for (std::size_t i = 0; i < t.rows(); ++i)
+      for (const auto& c : t.columns) v.push_back(c[i]);
+    return v;
+  };
+  if (lv.series.rows() > 0)
+    write_csv(level_dir / "mean_front.csv", lv.series.names, interleaved(lv.series));
+  if (lv.surface.rows() > 0)
+    write_csv(level_dir / "mean_surface.csv", lv.surface.names, interleaved(lv.surface));
+}
 
 Level read_level(const fs::path& dir, double spacing, std::size_t material) {
   Level lv;
@@ -92,13 +177,6 @@ double front_distance(const Level& coarse, const Level& fine) {
   return end > 0.0 ? sum / end : nan;
 }
 
-// h(x) of a final surface, linear between its bins and zero outside them.
-double surface_at(const CsvTable& s, double x) {
-  const auto &xs = s["x_m"], &hs = s["h_m"];
-  if (xs.empty() || x < xs.front() || x > xs.back()) return 0.0;
-  return interpolate(xs, hs, x);
-}
-
 // The integral of |h_fine - h_coarse| dx over the final surfaces, over the deposit's area
 // L0 H0: the fraction of the deposit that lies elsewhere.
 double surface_distance(const Level& coarse, const Level& fine) {
@@ -140,7 +218,18 @@ const std::vector<std::string> columns = {"level",
                                           "height_change",
                                           "front_l1",
                                           "surface_l1",
-                                          "wall_seconds"};
+                                          "wall_seconds",
+                                          "samples",
+                                          "runout_stderr",
+                                          "height_stderr",
+                                          "stop_stderr",
+                                          "runout_change_stderr",
+                                          "height_change_stderr"};
+
+// The standard error of now/before - 1 from those of now and before (independent realisations).
+double change_error(double now, double now_se, double before, double before_se) {
+  return now / before * std::hypot(now_se / now, before_se / before);
+}
 
 // Prints and writes the table; returns whether every level completed.
 bool write_table(const fs::path& dir, const std::vector<Level>& lv, double ratio) {
@@ -157,12 +246,18 @@ bool write_table(const fs::path& dir, const std::vector<Level>& lv, double ratio
     const Level& L = lv[k];
     all_ok = all_ok && L.status == "completed";
     const Level* prev = k > 0 ? &lv[k - 1] : nullptr;
-    rows.push_back({std::to_string(k), cell(L.spacing), cell(L.across), std::to_string(L.material),
-                    cell(L.runout), cell(L.tip_runout), cell(L.height), cell(L.stop),
-                    prev ? cell(change(L.runout, prev->runout)) : "",
-                    prev ? cell(change(L.height, prev->height)) : "", cell(front_d[k]),
-                    cell(surface_d[k]), cell(L.wall)});
+    rows.push_back(
+        {std::to_string(k), cell(L.spacing), cell(L.across), std::to_string(L.material),
+         cell(L.runout), cell(L.tip_runout), cell(L.height), cell(L.stop),
+         prev ? cell(change(L.runout, prev->runout)) : "",
+         prev ? cell(change(L.height, prev->height)) : "", cell(front_d[k]), cell(surface_d[k]),
+         cell(L.wall), std::to_string(L.samples), cell(L.runout_se), cell(L.height_se),
+         cell(L.stop_se),
+         prev ? cell(change_error(L.runout, L.runout_se, prev->runout, prev->runout_se)) : "",
+         prev ? cell(change_error(L.height, L.height_se, prev->height, prev->height_se)) : ""});
   }
+  const bool ensembles =
+      std::any_of(lv.begin(), lv.end(), [](const Level& L) { return L.samples > 1; });
   const auto col = [](const char* name) {
     return static_cast<std::size_t>(std::find(columns.begin(), columns.end(), name) -
                                     columns.begin());
@@ -215,7 +310,27 @@ bool write_table(const fs::path& dir, const std::vector<Level>& lv, double ratio
       "the same for the furthest particle; H_inf in L0; stop in sqrt(H0/g); d: change from the "
       "previous level; L1 front: time mean of |x_f - x_f,previous| / L0; L1 surface: integral of "
       "|h - h_previous| dx / (L0 H0), final surfaces; observed order and Richardson estimate from "
-      "the last three levels where they are monotone (- where not).\n");
+      "the last three levels where they are monotone (- where not){}.\n",
+      ensembles ? "; wall: of one run; figures of a level: the means over its realisations" : "");
+  if (ensembles) {
+    fmt::print("{:>14} {:>8} {:>12} {:>12} {:>12} {:>12} {:>12}\n", "standard error", "samples",
+               "runout", "H_inf", "stop", "d runout", "d H_inf");
+    for (std::size_t k = 0; k < n; ++k) {
+      const auto& r = rows[k];
+      const auto num = [&](std::size_t c) {
+        return r[c].empty() ? std::string("-") : shown(std::stod(r[c]), "{:.2g}");
+      };
+      const auto pct = [&](std::size_t c) {
+        return r[c].empty() ? std::string("-") : fmt::format("{:.2f}%", 100.0 * std::stod(r[c]));
+      };
+      fmt::print("{:>14} {:>8} {:>12} {:>12} {:>12} {:>12} {:>12}\n", r[0], r[13], num(14), num(15),
+                 num(16), pct(17), pct(18));
+    }
+    fmt::print(
+        "standard error of a level's mean over its realisations (numerics.jitter_seed = "
+        "1..samples), "
+        "std / sqrt(samples); of a change, from the two levels' (independent).\n");
+  }
   fmt::print("table: {}\n", (dir / "converge.csv").string());
   std::fflush(stdout);
   if (plot_convergence(dir / "converge.csv", dir / "converge.png") == 0)
@@ -239,7 +354,12 @@ int run_converge(const ConvergeOptions& opt) {
     throw CaseError(fmt::format("--levels {}: a convergence study needs at least 2", opt.levels));
   if (!(opt.ratio > 1.0))
     throw CaseError(fmt::format("--ratio {}: the refinement ratio must exceed 1", opt.ratio));
-  const CaseParams base = parse_case(opt.case_file, opt.sets);
+  if (opt.samples < 1)
+    throw CaseError(fmt::format("--samples {}: a level needs at least one run", opt.samples));
+  // Realisations: every run of a level gets the jitter and its seed (checked with the levels).
+  std::vector<std::string> sets = opt.sets;
+  if (opt.samples > 1) sets.push_back(fmt::format("numerics.position_jitter={}", opt.jitter));
+  const CaseParams base = parse_case(opt.case_file, sets);
   const std::string type = base.string("case.type");
   if (type != "column" && type != "tank")
     throw CaseError(fmt::format(
@@ -252,10 +372,10 @@ int run_converge(const ConvergeOptions& opt) {
   std::vector<BuildCount> counts;
   for (int k = 0; k < opt.levels; ++k) {
     spacings.push_back(fmt::format("{}", l0 / std::pow(opt.ratio, k)));  // shortest exact
-    std::vector<std::string> sets = opt.sets;
-    sets.push_back("numerics.spacing=" + spacings.back());
+    std::vector<std::string> level_sets = sets;
+    level_sets.push_back("numerics.spacing=" + spacings.back());
     try {
-      counts.push_back(check_build(parse_case(opt.case_file, sets)));
+      counts.push_back(check_build(parse_case(opt.case_file, level_sets)));
     } catch (const CaseError& e) {
       throw CaseError(
           fmt::format("level {} (numerics.spacing = {} m): {}", k, spacings.back(), e.what()));
@@ -264,24 +384,47 @@ int run_converge(const ConvergeOptions& opt) {
   const fs::path dir = opt.out_dir.empty() ? fs::path(default_run_dir(base).string() + "_converge")
                                            : fs::path(opt.out_dir);
   prepare_runs_directory(dir, opt.force, "convergence");
-  const int threads =
-      opt.threads > 0 ? opt.threads : std::max(1, omp_get_num_procs() / opt.processes);
-  fmt::print(stderr, "granmps converge: {} levels of {}, spacing ratio {}, {} -> {}\n", opt.levels,
-             opt.case_file, opt.ratio, workers(opt.processes, threads), dir.string());
-  std::vector<fs::path> run_dirs;
+  // The thread budget is shared by the runs side by side (--jobs, of one level's realisations).
+  const int jobs = std::max(1, std::min(opt.jobs, opt.samples));
+  const int budget = opt.threads > 0 ? opt.threads : omp_get_num_procs();
+  const int threads = std::max(1, budget / (jobs * opt.processes));
+  fmt::print(stderr, "granmps converge: {} levels of {}, spacing ratio {}{}, {} -> {}\n",
+             opt.levels, opt.case_file, opt.ratio,
+             opt.samples > 1 ? fmt::format(", {} realisations a level (position jitter {} l0)",
+                                           opt.samples, opt.jitter)
+                             : "",
+             fmt::format("{} at a time with {}", jobs, workers(opt.processes, threads)),
+             dir.string());
+  // Level k's runs: level_k, or level_k/sample_s for s = 1..samples (seed s).
+  std::vector<Variant> runs;
   for (int k = 0; k < opt.levels; ++k) {
-    run_dirs.push_back(dir / fmt::format("level_{}", k));
-    fmt::print(stderr, "  level {}: l0 = {} m, {} material particles ({} in all)\n", k,
-               spacings[static_cast<std::size_t>(k)], counts[static_cast<std::size_t>(k)].material,
+    const auto& spacing = spacings[static_cast<std::size_t>(k)];
+    fmt::print(stderr, "  level {}: l0 = {} m, {} material particles ({} in all)\n", k, spacing,
+               counts[static_cast<std::size_t>(k)].material,
                counts[static_cast<std::size_t>(k)].total);
+    const fs::path level_dir = dir / fmt::format("level_{}", k);
+    for (int s = 1; s <= opt.samples; ++s) {
+      if (opt.samples == 1) {
+        runs.push_back(
+            {"numerics.spacing = " + spacing, {"numerics.spacing=" + spacing}, level_dir});
+        continue;
+      }
+      runs.push_back({fmt::format("numerics.spacing = {}, numerics.jitter_seed = {}", spacing, s),
+                      {"numerics.spacing=" + spacing, fmt::format("numerics.jitter_seed={}", s)},
+                      level_dir / fmt::format("sample_{}", s)});
+    }
   }
-  const std::vector<int> status = run_variants(opt.case_file, opt.sets, "numerics.spacing",
-                                               spacings, run_dirs, 1, threads, opt.processes);
+  const std::vector<int> status =
+      run_variants(opt.case_file, sets, runs, jobs, threads, opt.processes);
   std::vector<Level> levels;
-  bool all_ran = true;
-  for (std::size_t k = 0; k < run_dirs.size(); ++k) {
-    levels.push_back(read_level(run_dirs[k], std::stod(spacings[k]), counts[k].material));
-    all_ran = all_ran && status[k] == 0;
+  bool all_ran = std::all_of(status.begin(), status.end(), [](int st) { return st == 0; });
+  for (std::size_t k = 0; k < spacings.size(); ++k) {
+    std::vector<Level> samples;
+    for (std::size_t s = 0; s < static_cast<std::size_t>(opt.samples); ++s)
+      samples.push_back(read_level(runs[k * static_cast<std::size_t>(opt.samples) + s].dir,
+                                   std::stod(spacings[k]), counts[k].material));
+    levels.push_back(opt.samples == 1 ? samples.front() : mean_level(samples));
+    if (opt.samples > 1) write_means(dir / fmt::format("level_{}", k), levels.back());
   }
   return write_table(dir, levels, opt.ratio) && all_ran ? exit_ok : exit_numerical;
 }

@@ -1,8 +1,9 @@
-// `granmps converge CASE [--levels N] [--ratio R]`: the case at spacings l0, l0/R, l0/R^2, ...,
-// then a table of the figures a user reads (runout, final height, stop time), their change from
-// level to level, the L1 distances between successive front histories and final surfaces, the
-// observed order and a Richardson estimate where the sequence is monotone (docs/method.md,
-// Convergence), in converge.csv and converge.png.
+// `granmps converge CASE [--levels N] [--ratio R] [--samples S]`: the case at spacings l0, l0/R,
+// l0/R^2, ..., each once or as the mean of S realisations (seeded starts), then a table of the
+// figures a user reads (runout, final height, stop time, with their standard errors over the
+// realisations), their change from level to level, the L1 distances between successive front
+// histories and final surfaces, the observed order and a Richardson estimate where the sequence is
+// monotone (docs/method.md, Convergence), in converge.csv and converge.png.
 #pragma once
 #include <limits>
 #include <string>
@@ -16,8 +17,13 @@ struct ConvergeOptions {
   double ratio = 2.0;
   std::vector<std::string> sets;  // overrides applied to every level
   std::string out_dir;            // empty: runs/<case name>_converge
-  int threads = 0;                // 0: all cores; per process with processes > 1
+  int threads = 0;                // total budget, shared by the jobs' processes; 0: all cores
   int processes = 1;              // MPI processes of each level's run (mpi_launcher)
+  // Realisations per level (numerics.jitter_seed = 1..samples, numerics.position_jitter =
+  // jitter): the level's figures are their means, with standard errors. 1: one run, as built.
+  int samples = 1;
+  double jitter = 1e-5;  // l0
+  int jobs = 1;          // realisations side by side
   bool force = false;
 };
 

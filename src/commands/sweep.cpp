@@ -46,32 +46,27 @@ std::string file_safe(const std::string& v) {
 }  // namespace
 
 std::vector<int> run_variants(const std::string& case_file, const std::vector<std::string>& sets,
-                              const std::string& key, const std::vector<std::string>& values,
-                              const std::vector<fs::path>& run_dirs, int jobs, int threads_each,
+                              const std::vector<Variant>& variants, int jobs, int threads_each,
                               int processes) {
   std::map<pid_t, std::size_t> running;
-  std::vector<int> status(values.size(), -1);
+  std::vector<int> status(variants.size(), -1);
   std::size_t next = 0;
   const auto start = [&](std::size_t i) {
     std::vector<std::string> args = mpi_launcher(processes);
-    args.insert(args.end(), {self_executable(), "run", case_file, "--out", run_dirs[i].string(),
+    args.insert(args.end(), {self_executable(), "run", case_file, "--out", variants[i].dir.string(),
                              "--quiet", "--threads", std::to_string(threads_each)});
-    for (const auto& s : sets) {
-      args.push_back("--set");
-      args.push_back(s);
-    }
-    args.push_back("--set");
-    args.push_back(fmt::format("{}={}", key, values[i]));
+    for (const auto* list : {&sets, &variants[i].sets})
+      for (const auto& s : *list) args.insert(args.end(), {"--set", s});
     running[spawn_process(args)] = i;
-    fmt::print(stderr, "  started {} = {}\n", key, values[i]);
+    fmt::print(stderr, "  started {}\n", variants[i].label);
   };
-  while (next < values.size() || !running.empty()) {
-    while (next < values.size() && static_cast<int>(running.size()) < jobs) start(next++);
+  while (next < variants.size() || !running.empty()) {
+    while (next < variants.size() && static_cast<int>(running.size()) < jobs) start(next++);
     const pid_t pid = running.begin()->first;  // the oldest: results come back in order
     const std::size_t i = running.begin()->second;
     status[i] = wait_process(pid, "granmps run").status;
     running.erase(running.begin());
-    fmt::print(stderr, "  finished {} = {} (exit {})\n", key, values[i], status[i]);
+    fmt::print(stderr, "  finished {} (exit {})\n", variants[i].label, status[i]);
   }
   return status;
 }
@@ -209,8 +204,13 @@ int run_sweep(const SweepOptions& opt) {
 
   std::vector<fs::path> run_dirs;
   for (const auto& v : values) run_dirs.push_back(dir / file_safe(fmt::format("{}={}", key, v)));
-  const std::vector<int> status = run_variants(opt.case_file, opt.sets, key, values, run_dirs, jobs,
-                                               threads_each, opt.processes);
+  std::vector<Variant> runs;
+  for (std::size_t i = 0; i < values.size(); ++i)
+    runs.push_back({fmt::format("{} = {}", key, values[i]),
+                    {fmt::format("{}={}", key, values[i])},
+                    run_dirs[i]});
+  const std::vector<int> status =
+      run_variants(opt.case_file, opt.sets, runs, jobs, threads_each, opt.processes);
   return write_table(dir, key, values, run_dirs, status) ? exit_ok : exit_numerical;
 }
 

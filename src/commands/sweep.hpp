@@ -21,14 +21,21 @@ struct SweepOptions {
   bool force = false;
 };
 
-// Runs `granmps run CASE --set SETS... --set key=value` for every value into run_dirs, `jobs` at
-// a time with threads_each threads each (on `processes` MPI processes each, through
-// mpi_launcher, with threads_each threads per process), printing a line on stderr as each starts
-// and finishes (sweep's and converge's progress); returns their exit statuses.
+// One run of a sweep or a convergence study: its overrides (key=value, after the command's own),
+// its directory, and how the progress lines name it.
+struct Variant {
+  std::string label;
+  std::vector<std::string> sets;
+  std::filesystem::path dir;
+};
+
+// Runs `granmps run CASE --set SETS... --set VARIANT_SETS...` for every variant into its
+// directory, `jobs` at a time with threads_each threads each (on `processes` MPI processes each,
+// through mpi_launcher, with threads_each threads per process), printing a line on stderr as
+// each starts and finishes (sweep's and converge's progress); returns their exit statuses.
 std::vector<int> run_variants(const std::string& case_file, const std::vector<std::string>& sets,
-                              const std::string& key, const std::vector<std::string>& values,
-                              const std::vector<std::filesystem::path>& run_dirs, int jobs,
-                              int threads_each, int processes);
+                              const std::vector<Variant>& variants, int jobs, int threads_each,
+                              int processes);
 
 // How each run of a sweep or convergence study works, for its first line: "2 threads each", or
 // "2 MPI processes of 1 thread each".
