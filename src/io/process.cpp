@@ -11,6 +11,7 @@
 #include <cstring>
 #include <filesystem>
 #include <sstream>
+#include <string_view>
 #include <stdexcept>
 
 extern char** environ;
@@ -47,7 +48,12 @@ int run_external(const std::vector<std::string>& argv) {
 }
 
 std::string self_executable() {
-  return std::filesystem::read_symlink("/proc/self/exe").string();
+  // A build that replaced the executable while it ran (a sweep's later runs) leaves the link
+  // naming the old file with " (deleted)": the path is the new one's.
+  std::string path = std::filesystem::read_symlink("/proc/self/exe").string();
+  constexpr std::string_view deleted = " (deleted)";
+  if (path.ends_with(deleted)) path.resize(path.size() - deleted.size());
+  return path;
 }
 
 std::vector<std::string> mpi_launcher(int processes) {

@@ -23,7 +23,8 @@ ProcessResult wait_process(pid_t pid, const std::string& name);
 // spawn_process, then wait_process; returns the exit status.
 int run_external(const std::vector<std::string>& argv);
 
-// The path of the running granmps executable (to start granmps runs as children).
+// The path of the running granmps executable (to start granmps runs as children); where a build
+// has replaced it since it started, the path of the new one.
 std::string self_executable();
 
 // The command that starts a child on `processes` MPI processes, to put before its argv: empty for
