@@ -26,6 +26,8 @@ namespace fs = std::filesystem;
 
 namespace {
 
+constexpr int exit_not_started = 127;  // as a shell reports a command it cannot run
+
 std::vector<std::string> split(const std::string& s, char sep) {
   std::vector<std::string> out;
   std::string item;
@@ -48,7 +50,8 @@ std::string file_safe(const std::string& v) {
 std::vector<int> run_variants(const std::string& case_file, const std::vector<std::string>& sets,
                               const std::vector<Variant>& variants, int jobs, int threads_each,
                               int processes) {
-  std::map<pid_t, std::size_t> running;
+  // By variant: the oldest running is the first, so that results come back in order.
+  std::map<std::size_t, pid_t> running;
   std::vector<int> status(variants.size(), -1);
   std::size_t next = 0;
   const auto start = [&](std::size_t i) {
@@ -57,13 +60,19 @@ std::vector<int> run_variants(const std::string& case_file, const std::vector<st
                              "--quiet", "--threads", std::to_string(threads_each)});
     for (const auto* list : {&sets, &variants[i].sets})
       for (const auto& s : *list) args.insert(args.end(), {"--set", s});
-    running[spawn_process(args)] = i;
-    fmt::print(stderr, "  started {}\n", variants[i].label);
+    try {
+      running[i] = spawn_process(args);
+      fmt::print(stderr, "  started {}\n", variants[i].label);
+    } catch (const std::runtime_error& e) {
+      // The others still run, and the table says which did not.
+      status[i] = exit_not_started;
+      fmt::print(stderr, "  could not start {}: {}\n", variants[i].label, e.what());
+    }
   };
   while (next < variants.size() || !running.empty()) {
     while (next < variants.size() && static_cast<int>(running.size()) < jobs) start(next++);
-    const pid_t pid = running.begin()->first;  // the oldest: results come back in order
-    const std::size_t i = running.begin()->second;
+    if (running.empty()) continue;
+    const auto [i, pid] = *running.begin();
     status[i] = wait_process(pid, "granmps run").status;
     running.erase(running.begin());
     fmt::print(stderr, "  finished {} (exit {})\n", variants[i].label, status[i]);

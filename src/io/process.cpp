@@ -11,8 +11,8 @@
 #include <cstring>
 #include <filesystem>
 #include <sstream>
-#include <string_view>
 #include <stdexcept>
+#include <string_view>
 
 extern char** environ;
 
