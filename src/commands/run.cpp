@@ -350,26 +350,11 @@ class CaseRun {
     verbose(fmt::format("frame {} at t = {} s", st_.frame, solver_.time()));
   }
 
-  // The particles of frame st_.frame, in the .pvd: one .vtu, or, distributed, a .vtu piece of
-  // each process's particles and the .pvtu that lists them (docs/method.md, Distributed runs).
-  // Collective.
+  // The particles of frame st_.frame, in the .pvd (RunRanks::write_frame_particles).
   void write_particles_frame() {
-    if (!info_.write_vtu) return;
-    const double t = solver_.time();
-    const std::string stem = fmt::format("frame_{:05d}", st_.frame);
-    if (!ranks_.distributed()) {
-      write_vtu(dir_ / "frames" / (stem + ".vtu"), ps_, t);
-      pvd_.add(t, "frames/" + stem + ".vtu");
-      return;
-    }
-    const auto piece = [&](int rank) { return fmt::format("{}_p{}.vtu", stem, rank); };
-    ranks_.on_each([&] { write_vtu(dir_ / "frames" / piece(ranks_.rank()), ps_, t); });
-    ranks_.on_root([&] {
-      std::vector<std::string> pieces;
-      for (int r = 0; r < ranks_.size(); ++r) pieces.push_back(piece(r));
-      write_pvtu(dir_ / "frames" / (stem + ".pvtu"), ps_, pieces);
-      pvd_.add(t, "frames/" + stem + ".pvtu");
-    });
+    if (info_.write_vtu)
+      ranks_.write_frame_particles(ps_, dir_, fmt::format("frame_{:05d}", st_.frame),
+                                   solver_.time(), pvd_);
   }
 
   // A row of the time series of the whole state after a step of dt_used (the caller counts it).

@@ -4,6 +4,7 @@
 
 #include <algorithm>
 
+#include "io/vtu.hpp"
 #include "linear/amg.hpp"
 #include "neighbors/migrate.hpp"
 #include "neighbors/partition.hpp"
@@ -104,6 +105,24 @@ ParticleSet<D>& RunRanks<D>::whole(ParticleSet<D>& own, bool walls) {
   if (!distributed()) return own;
   gather(own, walls, whole_, 0, comm_);
   return whole_;
+}
+
+template <int D>
+void RunRanks<D>::write_frame_particles(const ParticleSet<D>& own, const std::filesystem::path& dir,
+                                        const std::string& stem, double time, PvdSeries& pvd) {
+  if (!distributed()) {
+    write_vtu(dir / "frames" / (stem + ".vtu"), own, time);
+    pvd.add(time, "frames/" + stem + ".vtu");
+    return;
+  }
+  const auto piece = [&](int rank) { return fmt::format("{}_p{}.vtu", stem, rank); };
+  on_each([&] { write_vtu(dir / "frames" / piece(rank_), own, time); });
+  on_root([&] {
+    std::vector<std::string> pieces;
+    for (int r = 0; r < size_; ++r) pieces.push_back(piece(r));
+    write_pvtu(dir / "frames" / (stem + ".pvtu"), own, pieces);
+    pvd.add(time, "frames/" + stem + ".pvtu");
+  });
 }
 
 template <int D>

@@ -14,6 +14,7 @@
 
 #include "core/particles.hpp"
 #include "io/csv.hpp"
+#include "io/pvd.hpp"
 #include "solver/solver.hpp"
 
 namespace granmps {
@@ -109,6 +110,11 @@ class RunRanks {
     }
     agree_on(failure);
   }
+  // The particles of a frame, listed in pvd: dir/frames/STEM.vtu of `own`, or, distributed, a
+  // piece dir/frames/STEM_pK.vtu of each process's own particles and the STEM.pvtu that lists
+  // them (docs/method.md, Distributed runs). Collective.
+  void write_frame_particles(const ParticleSet<D>& own, const std::filesystem::path& dir,
+                             const std::string& stem, double time, PvdSeries& pvd);
   // The writing process's value, on every process.
   bool from_root(bool value) const;
   // Sums over the processes, in place, on every process.
