@@ -202,6 +202,29 @@ std::pair<std::vector<ArrayInfo>, std::size_t> parse_header(const fs::path& file
   return {std::move(arrays), *points};
 }
 
+// The <entry> tags of a file that lists others (a .pvd's data sets, a .pvtu's pieces): a
+// VTKFile of type `container` whose one <container> element, opened and closed, holds them.
+std::vector<Tag> listed(const fs::path& file, std::string_view text, const std::string& container,
+                        const std::string& entry) {
+  std::vector<Tag> entries;
+  bool open = false, closed = false;
+  for (Tag& t : scan_tags(file, text)) {
+    if (t.name == "VTKFile") {
+      expect_attribute(file, t, "type", container);
+    } else if (t.name == container) {
+      open = true;
+    } else if (t.name == "/" + container) {
+      closed = true;
+    } else if (t.name == entry) {
+      if (!open || closed) fail(file, fmt::format("<{}> outside <{}>", entry, container));
+      entries.push_back(std::move(t));
+    }
+  }
+  if (!open) fail(file, fmt::format("no <{}> element", container));
+  if (!closed) fail(file, fmt::format("truncated: no </{}>", container));
+  return entries;
+}
+
 }  // namespace
 
 VtuFrame read_vtu(const fs::path& file) {
@@ -302,23 +325,9 @@ VtuFrame read_vtu(const fs::path& file) {
 
 VtuFrame read_frame(const fs::path& file) {
   if (file.extension() != ".pvtu") return read_vtu(file);
-  const std::string text = read_file(file);
   std::vector<std::string> pieces;
-  bool grid = false, closed = false;
-  for (const Tag& t : scan_tags(file, text)) {
-    if (t.name == "VTKFile") {
-      expect_attribute(file, t, "type", "PUnstructuredGrid");
-    } else if (t.name == "PUnstructuredGrid") {
-      grid = true;
-    } else if (t.name == "/PUnstructuredGrid") {
-      closed = true;
-    } else if (t.name == "Piece") {
-      if (!grid || closed) fail(file, "<Piece> outside <PUnstructuredGrid>");
-      pieces.push_back(required(file, t, "Source"));
-    }
-  }
-  if (!grid) fail(file, "no <PUnstructuredGrid> element");
-  if (!closed) fail(file, "truncated: no </PUnstructuredGrid>");
+  for (const Tag& t : listed(file, read_file(file), "PUnstructuredGrid", "Piece"))
+    pieces.push_back(required(file, t, "Source"));
   if (pieces.empty()) fail(file, "lists no <Piece>");
   VtuFrame whole;
   for (std::size_t k = 0; k < pieces.size(); ++k) {
@@ -352,24 +361,10 @@ VtuFrame read_frame(const fs::path& file) {
 }
 
 std::vector<std::pair<double, std::string>> read_pvd(const fs::path& file) {
-  const std::string text = read_file(file);
   std::vector<std::pair<double, std::string>> entries;
-  bool collection = false, closed = false;
-  for (const Tag& t : scan_tags(file, text)) {
-    if (t.name == "VTKFile") {
-      expect_attribute(file, t, "type", "Collection");
-    } else if (t.name == "Collection") {
-      collection = true;
-    } else if (t.name == "/Collection") {
-      closed = true;
-    } else if (t.name == "DataSet") {
-      if (!collection || closed) fail(file, "<DataSet> outside <Collection>");
-      entries.emplace_back(parse_number<double>(file, required(file, t, "timestep"), "timestep"),
-                           required(file, t, "file"));
-    }
-  }
-  if (!collection) fail(file, "no <Collection> element");
-  if (!closed) fail(file, "truncated: no </Collection>");
+  for (const Tag& t : listed(file, read_file(file), "Collection", "DataSet"))
+    entries.emplace_back(parse_number<double>(file, required(file, t, "timestep"), "timestep"),
+                         required(file, t, "file"));
   return entries;
 }
 
