@@ -81,16 +81,20 @@ TEST(Commands, ExistingRunDirectoryNeedsForce) {
 }
 
 // The sweep of the acceptance, at 10 particles across L0 (spacing 5 mm, L0 = 5 cm) and
-// to t = 1.9 s (10 sqrt(H0/g) for a = 7): six runs, a table and a plot. Measured runouts
-// 0.33, 1.20, 2.45, 3.74, 6.53, 8.61 for a = 0.5 ... 7. For a >= 1 they lie in the band of channel
-// experiments, 0.8 to 1.6 times Lube et al.'s (2005) law (docs/method.md, Known limits); a = 0.5
-// is left out of the band check: its column is 5 particles tall at this spacing, too few to
-// resolve the thin slide at the foot.
+// to t = 1.9 s (10 sqrt(H0/g) for a = 7): six runs, a table and a plot. For a >= 1 the runouts
+// must lie in the band of channel experiments, 0.8 to 1.6 times Lube et al.'s (2005) law
+// (docs/method.md, Known limits); a = 0.5 is left out of the band check: its column is 5
+// particles tall at this spacing, too few to resolve the thin slide at the foot. The front is
+// read where the deposit is one spacing thick: at this spacing the deposit's tail is a monolayer,
+// thinner than the default h_f = 0.05 L0 = 2.5 mm resolves, and a monolayer that runs on moved
+// the a = 5 runout from 7.96 to 9.15 (1.43 to 1.65 times the law) between realisations whose
+// starts differ by round-off; with h_f = l0 four realisations give 7.36-7.80 (1.33-1.40).
 TEST(Commands, SweepOverAspectRatioGivesTableAndPlot) {
   const fs::path dir = fs::temp_directory_path() / fmt::format("granmps_cmd_sweep_{}", ::getpid());
   const auto [rc, out] = shell(fmt::format(
       "{} sweep {}/cases/column_a5.toml --vary column.aspect_ratio=0.5,1,2,3,5,7 --set "
-      "numerics.spacing=5e-3 --set case.end_time=1.9 --out {} --force --jobs 2 --threads 2",
+      "numerics.spacing=5e-3 --set case.end_time=1.9 --set column.front_thickness=5e-3 --out {} "
+      "--force --jobs 2 --threads 2",
       kExe.string(), kSourceDir.string(), dir.string()));
   std::printf("%s", out.c_str());
   ASSERT_EQ(rc, 0) << out;

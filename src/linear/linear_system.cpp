@@ -1,5 +1,6 @@
 #include "linear/linear_system.hpp"
 
+#include <algorithm>
 #include <stdexcept>
 #include <type_traits>
 
@@ -61,11 +62,16 @@ void SpdSystem::prepare(Preconditioner pc) {
       const int* outer = A.outerIndexPtr();
       const int* col = A.innerIndexPtr();
       const auto* val = A.valuePtr();
+      // The diagonal by bisection of the row's columns, which the assembly writes in ascending
+      // order; a row out of order is scanned whole. A scan of every row read half of a
+      // product's bytes (docs/performance.md).
 #pragma omp parallel for schedule(static)
       for (int i = 0; i < n; ++i) {
-        double d = 0.0;
-        for (int k = outer[i]; k < outer[i + 1]; ++k)
-          if (col[k] == i) d = val[k];
+        const int* first = col + outer[i];
+        const int* last = col + outer[i + 1];
+        const int* k = std::lower_bound(first, last, i);
+        if (k == last || *k != i) k = std::find(first, last, i);
+        const double d = k != last ? static_cast<double>(val[k - col]) : 0.0;
         inverse_diagonal_[i] = d != 0.0 ? 1.0 / d : 1.0;
       }
     });

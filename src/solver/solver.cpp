@@ -33,6 +33,9 @@ Solver<D>::Solver(ParticleSet<D>& particles, SolverSettings<D> settings,
   if (!ps_.has("free_surface")) ps_.add_int("free_surface");
   // (u^{n+1} - u^n)/dt of the last step, m/s^2: what tells a free fall (analysis/regimes.hpp).
   if (!ps_.has("acceleration")) ps_.add_vector("acceleration", Output::yes, Lifetime::step);
+  // (u* - u^n)/dt of the last implicit viscous prediction, m/s^2: the next one's warm start.
+  if (!ps_.has("viscous_acceleration"))
+    ps_.add_vector("viscous_acceleration", Output::no, Lifetime::state);
   if (walls_slip() && !ps_.has("wall_shear_stress"))
     ps_.add_scalar("wall_shear_stress", Output::yes, Lifetime::step);
   dt_ = step_limit_ = s_.dt_initial > 0.0 ? s_.dt_initial : stable_dt();

@@ -99,6 +99,10 @@ void Solver<D>::apply_wall_friction(const Neighborhood<D>& nb) {
   neighbors_.parallel_for_each([&](std::size_t i) {
     wall_stress[i] = 0.0;
     if (!is_fluid(kind[i])) return;
+    // Most of the material lists no wall: the kinds alone tell, without the distances.
+    if (std::all_of(neighbors_.begin(i), neighbors_.end(i),
+                    [&](std::int32_t j) { return is_fluid(kind[static_cast<std::size_t>(j)]); }))
+      return;
     // Per wall (by the axis of its normal): sum_j mu_w w r, the normal's sign, the distance to
     // its nearest layer, its mu_w.
     std::array<double, D> sum_mu_wr{}, nearest{}, sign{}, mu_w{};
@@ -176,6 +180,7 @@ void Solver<D>::predict_implicit(const Neighborhood<D>& nb, const PairViscosity&
   const std::size_t n = ps_.size();
   const double rho = s_.density;
   const double coef = 2.0 * D / (k_laplacian_.lambda * k_laplacian_.n0);
+  auto& a_visc = ps_.vector("viscous_acceleration");
   // Implicit: (rho/dt + K) u* - div(eta grad u*) = (rho/dt) u^n + rho g, one SPD solve per
   // component, wall velocities as Dirichlet values; K is the side walls' drag.
   const int rows = number_rows(
@@ -198,7 +203,9 @@ void Solver<D>::predict_implicit(const Neighborhood<D>& nb, const PairViscosity&
                 });
     for (int a = 0; a < D; ++a) {
       b_visc_[static_cast<std::size_t>(r) * D + a] = rhs[a];
-      x_visc_[static_cast<std::size_t>(r) * D + a] = u[i][a];  // warm start: u^n
+      // Warm start: u^n + dt times the last prediction's acceleration, which changes little
+      // from step to step (docs/method.md, Time step).
+      x_visc_[static_cast<std::size_t>(r) * D + a] = u[i][a] + dt_ * a_visc[i][a];
     }
     return diag;
   });
@@ -227,6 +234,7 @@ void Solver<D>::predict_implicit(const Neighborhood<D>& nb, const PairViscosity&
       continue;
     }
     for (int a = 0; a < D; ++a) u_star_[i][a] = x_visc_[static_cast<std::size_t>(r) * D + a];
+    a_visc[i] = (1.0 / dt_) * (u_star_[i] - u[i]);
   }
 }
 
