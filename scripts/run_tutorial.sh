@@ -30,5 +30,6 @@ for d in tutorial_channel3d tutorial_cylinder; do
   ls "runs/$d"/pictures/height_top_*.png >/dev/null
 done
 ls runs/tutorial_mpi/frames/frame_00000.pvtu runs/tutorial_mpi/balance.csv >/dev/null
+[ -s runs/tutorial_ensemble_fine/ensemble.csv ] || { echo "tutorial: runs/tutorial_ensemble_fine/ensemble.csv is missing" >&2; exit 1; }
 [ -s runs/tutorial_ensemble/ensemble.csv ] || { echo "tutorial: runs/tutorial_ensemble/ensemble.csv is missing" >&2; exit 1; }
 echo "tutorial: ${#commands[@]} commands ran as written" >&2
