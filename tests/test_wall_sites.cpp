@@ -158,5 +158,45 @@ TEST(WallSites, TheFlowIsTheWholeTanksFlow) {
   }
 }
 
+// Kept neighbour lists (numerics.neighbor_lists = "kept", Verlet lists) hold the same pairs within
+// every radius as lists built every step: the dam break and the 3D channel collapse of the test
+// above run both ways, and differ only where the particles are sorted at other steps (the order
+// of the sums), which the same bars as above separate from a lost pair (a list short of one wall
+// radius moved the energy by 4e-4 and more). Kept, the lists are built at fewer steps than the
+// run takes; built every step, at every one.
+TEST(KeptNeighbourLists, GiveTheFlowOfListsBuiltEveryStep) {
+  const std::vector<std::pair<std::string, std::vector<std::string>>> runs = {
+      {"dambreak.toml", {"case.end_time=0.1"}},
+      {"channel3d_a1.25.toml", {"numerics.spacing=1e-2", "case.end_time=0.15"}}};
+  for (const auto& [file, sets] : runs) {
+    const std::string case_file = (kSourceDir / "cases" / file).string();
+    std::vector<std::string> kept = sets, every = sets;
+    kept.push_back("numerics.neighbor_lists=kept");
+    every.push_back("numerics.neighbor_lists=every_step");
+    const auto a = run_and_load(parse_case(case_file, kept), "kept", 1);
+    const auto b = run_and_load(parse_case(case_file, every), "every", 1);
+    ASSERT_EQ(a.summary.at("status"), "completed") << a.failure;
+    ASSERT_EQ(b.summary.at("status"), "completed") << b.failure;
+    const double steps = b.summary.at("steps").get<double>();
+    const double built_kept = a.summary.at("neighbor_builds").get<double>();
+    std::printf("  %s: lists built at %.0f of %.0f steps kept, %.0f of %.0f every step\n",
+                file.c_str(), built_kept, a.summary.at("steps").get<double>(),
+                b.summary.at("neighbor_builds").get<double>(), steps);
+    EXPECT_EQ(b.summary.at("neighbor_builds").get<double>(), steps) << file;
+    EXPECT_LT(built_kept, 0.9 * a.summary.at("steps").get<double>()) << file;
+    const double fa = a.summary.at("front_m").get<double>(),
+                 fb = b.summary.at("front_m").get<double>();
+    EXPECT_NEAR(fa, fb, 1e-6 * fb) << file;
+    const auto &ta = a.series["t_s"], &ka = a.series["kinetic_energy"],
+               &kb = b.series["kinetic_energy"];
+    double worst = 0.0;
+    for (std::size_t k = 0; k < std::min(ta.size(), kb.size()) && ta[k] <= 0.085 + 1e-12; ++k)
+      if (kb[k] > 0.0) worst = std::max(worst, std::abs(ka[k] - kb[k]) / kb[k]);
+    std::printf("  %s: fronts %.12g and %.12g m; kinetic energies differ by at most %.2g of it\n",
+                file.c_str(), fa, fb, worst);
+    EXPECT_LT(worst, 1e-5) << file;
+  }
+}
+
 }  // namespace
 }  // namespace granmps

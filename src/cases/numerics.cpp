@@ -11,6 +11,7 @@ enum class ViscosityChoice { automatic, implicit, explicit_ };
 enum class DivergenceForm { corrected, plain };
 enum class Escaped { fail, remove };
 enum class WallSitesChoice { near_material, all };
+enum class NeighborLists { kept, every_step };
 
 // The registered preconditioners (linear/options.hpp) that a key offers: with automatic (the
 // PPE's) or without (the viscous solves').
@@ -163,6 +164,12 @@ std::vector<KeySpec> numerics_keys() {
       "which sites of the tank's walls are particles: near_material, those within two "
       "neighbour radii of the material (no operator reads the others: the same flow at the "
       "walls' cost of what the material touches); all, the whole tank (frames that show it)"));
+  k.push_back(choice_key<NeighborLists>(
+      "numerics.neighbor_lists", "kept",
+      {{"kept", NeighborLists::kept}, {"every_step", NeighborLists::every_step}},
+      "kept: the neighbour lists are built again only when a particle has moved, or the "
+      "step may move it, half the skin from where they were built (Verlet lists: the same "
+      "pairs within every radius); every_step: built at the start of every step"));
   k.push_back(number_key("numerics.position_jitter", "l0", 0.0, 0.0, 0.01,
                          "displaces every material particle at the start by a seeded random "
                          "amount, uniform within +-position_jitter l0 per component: one "
@@ -203,6 +210,7 @@ void read_numerics(const CaseParams& p, double max_viscosity, SolverSettings<D>&
   for (const auto& [key, field] : number_settings<D>) s.*field = p.number(key);
   s.remove_escaped = p.choice<Escaped>("numerics.escaped_particles") == Escaped::remove;
   s.all_wall_sites = p.choice<WallSitesChoice>("numerics.wall_sites") == WallSitesChoice::all;
+  s.keep_neighbor_lists = p.choice<NeighborLists>("numerics.neighbor_lists") == NeighborLists::kept;
   s.viscosity_scheme = viscosity_scheme(p, max_viscosity, s);
   s.corrected_velocity_gradient = p.boolean("numerics.corrected_velocity_gradient");
   s.gradient_form = p.choice<GradientForm>("numerics.gradient");

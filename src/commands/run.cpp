@@ -283,6 +283,7 @@ class CaseRun {
       st_.work[at + 2] += w.ppe_entries;
     }
     st_.viscosity_iterations += s.viscosity_iterations;
+    st_.neighbor_builds += s.neighbor_builds;
     if (s.escaped > 0) {
       st_.escaped += s.escaped;
       progress_.warn(
@@ -507,6 +508,8 @@ class CaseRun {
         solver_.time() > 0 ? loop_seconds / solver_.time() : 0.0;
     j["ppe_iterations_per_step"] = st_.steps > 0 ? st_.ppe_iterations / st_.steps : 0.0;
     j["viscosity_iterations_per_step"] = st_.steps > 0 ? st_.viscosity_iterations / st_.steps : 0.0;
+    // Steps that built their neighbour lists (numerics.neighbor_lists), on process 0.
+    j["neighbor_builds"] = st_.neighbor_builds;
     nlohmann::json phases;
     for (int ph = 0; ph < phase_count; ++ph)
       phases[phase_names[ph]] = st_.phase_seconds[static_cast<std::size_t>(ph)];

@@ -6,7 +6,8 @@
 namespace granmps {
 
 void LoopState::store(Checkpoint& c) const {
-  c.reals["run/counters"] = {steps, ppe_iterations, viscosity_iterations, retried_steps, escaped};
+  c.reals["run/counters"] = {steps,         ppe_iterations, viscosity_iterations,
+                             retried_steps, escaped,        neighbor_builds};
   c.reals["run/next_output"] = {next_output};
   c.reals["run/wall_seconds"] = {wall_seconds};
   c.reals["run/loop_seconds"] = {loop_seconds};
@@ -20,12 +21,13 @@ void LoopState::store(Checkpoint& c) const {
 
 void LoopState::load(const Checkpoint& c) {
   const auto& k = c.real_block("run/counters");
-  if (k.size() != 5) throw CheckpointError(c.source.string() + ": malformed run counters");
+  if (k.size() != 6) throw CheckpointError(c.source.string() + ": malformed run counters");
   steps = k[0];
   ppe_iterations = k[1];
   viscosity_iterations = k[2];
   retried_steps = k[3];
   escaped = k[4];
+  neighbor_builds = k[5];
   next_output = c.real("run/next_output");
   wall_seconds = c.real("run/wall_seconds");
   loop_seconds = c.real("run/loop_seconds");

@@ -36,7 +36,8 @@ struct StopTime {
 };
 
 struct LoopState {
-  double steps = 0, ppe_iterations = 0, viscosity_iterations = 0, retried_steps = 0, escaped = 0;
+  double steps = 0, ppe_iterations = 0, viscosity_iterations = 0, retried_steps = 0, escaped = 0,
+         neighbor_builds = 0;
   double next_output = 0.0;   // s
   double wall_seconds = 0.0;  // before this invocation (a restarted run)
   double loop_seconds = 0.0;  // of the time loop, before this invocation

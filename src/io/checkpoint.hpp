@@ -20,7 +20,9 @@ class CheckpointError : public std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
-inline constexpr std::uint32_t checkpoint_format_version = 1;
+// Raised with every change of the blocks a run writes: a file of another version is refused by
+// name.
+inline constexpr std::uint32_t checkpoint_format_version = 2;
 
 struct Checkpoint {
   std::map<std::string, std::vector<double>> reals;

@@ -39,6 +39,9 @@ struct SolverSettings {
   Vec<D> gravity = Vec<D>::zero();                                 // m/s^2
   double re_density = 2.1, re_gradient = 2.1, re_laplacian = 3.1;  // in l0
   double neighbor_skin = 0.5;  // in l0: list radius = largest re + skin, valid at r*
+  // Lists kept from step to step while every particle lies within skin/2 of where they were
+  // built (numerics.neighbor_lists; docs/method.md, Neighbours and memory); else built every step.
+  bool keep_neighbor_lists = true;
 
   double courant = 0.2;
   double courant_limit = 1.0;           // a step with u_max dt / l0 above this fails

@@ -6,9 +6,11 @@
 #include <algorithm>
 #include <array>
 #include <chrono>
+#include <cstdint>
 #include <memory>
 #include <stdexcept>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "core/particles.hpp"
@@ -53,7 +55,10 @@ struct StepStats {
   int surface_particles = 0;
   int pinned_clusters = 0;
   int collisions = 0;
-  int escaped = 0;  // material particles removed after leaving the domain (remove_escaped)
+  int escaped = 0;          // material particles removed after leaving the domain (remove_escaped)
+  // 1 where the step built its neighbour lists at its positions, 0 where it kept earlier ones
+  // (lists rebuilt where they were for a restored state count as kept).
+  int neighbor_builds = 0;
   std::array<double, phase_count> phase_seconds{};  // wall s of this step per phase
   // The step's work, all and the walls' (wall and dummy particles): particles, neighbour-list
   // entries of their own lists, and PPE matrix entries of their rows.
@@ -123,8 +128,18 @@ class Solver {
 
  private:
   // The tank's wall sites within reach of the material made particles (WallSites), then the
-  // neighbour lists.
+  // neighbour lists, at the current positions (recorded in the field list_position).
   void build_neighbors();
+  // The step's lists: those of an earlier step while they hold, else build_neighbors().
+  void update_neighbors();
+  // Throws StepFailure where the step has moved a particle half the skin from list_position:
+  // the kept lists would then miss pairs (the retry's shorter step moves it less).
+  void check_lists_hold() const;
+  // The largest distance of a particle from its list_position, and the largest speed, m and m/s.
+  std::pair<double, double> list_motion() const;
+  // A digest of the particles' order (ids) and list_position: lists built for another order,
+  // count or positions (a retry's restored state, a restart, removed particles) do not match.
+  std::uint64_t layout_stamp() const;
   void update_wall_sites();
   void count_work();  // StepStats::work and wall_work, after the PPE
   void update_rheology();
@@ -250,7 +265,8 @@ class Solver {
   KernelRadius k_density_, k_gradient_, k_laplacian_;
   NeighborList<D> neighbors_;
   WallSites<D> wall_sites_;
-  bool walls_changed_ = false;  // since the last neighbour build: sort the particles
+  bool walls_changed_ = false;    // since the last neighbour build: sort the particles
+  std::uint64_t list_stamp_ = 0;  // layout_stamp() of the particles the lists were built for
   double time_ = 0.0, dt_ = 0.0, step_limit_ = 0.0;
   StepStats stats_;
 
