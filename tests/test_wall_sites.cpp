@@ -14,6 +14,7 @@ namespace {
 
 using testing::kSourceDir;
 using testing::run_and_load;
+using testing::RunOutput;
 
 template <int D>
 struct Sites {
@@ -106,19 +107,20 @@ TEST(WallSites, EverySiteWithinReachOfTheMaterialIsAParticle3d) {
   check_case<3>("channel3d_a1.25.toml", {"numerics.spacing=1e-2"});
 }
 
-// The flow does not depend on which sites beyond reach are particles: the dam break (its water
-// runs along the floor, away from the walls above it) and a 3D channel collapse (the side walls
-// above the deposit, the floor ahead of the front) run with the walls near the material and with
-// the whole tank's. Only the order of the particles differs, so the operators' sums differ in
-// round-off, which the flow grows: the dam break's kinetic energies differ by at most 8e-10 up to
-// 0.085 s and its fronts by 4e-10 at 0.1 s (release build), but by then the splash has grown the
-// round-off to 2e-4 in energy. A reach one wall radius short (3.6 l0: the walls' own number
-// densities and PPE rows lose sites) moves the energy by 4e-4 to 1.6e-3 from 0.075 s to 0.085 s
-// and the front by 3.5e-4 at 0.1 s. So the energies are compared row by row up to 0.085 s (the
-// channel: to its end) at 1e-5, the fronts at the end at 1e-6: each bar lies at least 40 times
-// below the short reach's figure and 1e4 times above the release build's round-off, which the
-// ASan preset's arithmetic grows further (9e-6 of the energy at 0.1 s).
-TEST(WallSites, TheFlowIsTheWholeTanksFlow) {
+// The dam break to 0.1 s (its water runs along the floor, away from the walls above it) and a 3D
+// channel collapse to 0.15 s at 10 across (the side walls above the deposit, the floor ahead of
+// the front), each run with the setting `a` and with `b` (one thread), checked to have the same
+// flow: fronts within 1e-6 at the end, kinetic energies within 1e-5 row by row up to 0.085 s (the
+// channel: to its end). Returns the two runs of each case for the checks of the caller. Why those
+// bars: in the test below, round-off alone moves the dam break's energies by 8e-10 up to 0.085 s
+// and its fronts by 4e-10 at 0.1 s (release build; the ASan preset's arithmetic grows it to 9e-6
+// of the energy at 0.1 s, and by then the splash has grown it to 2e-4), while a list or a reach
+// one wall radius short (3.6 l0: the walls' own number densities and PPE rows lose sites) moves
+// the energy by 4e-4 to 1.6e-3 from 0.075 s to 0.085 s and the front by 3.5e-4 at 0.1 s: each bar
+// lies at least 40 times below a lost pair's figure and 1e4 times above the release build's
+// round-off.
+std::vector<std::pair<RunOutput, RunOutput>> same_flow_both_ways(const std::string& a,
+                                                                 const std::string& b) {
   struct Run {
     std::string file;
     std::vector<std::string> sets;
@@ -127,74 +129,58 @@ TEST(WallSites, TheFlowIsTheWholeTanksFlow) {
   const std::vector<Run> runs = {
       {"dambreak.toml", {"case.end_time=0.1"}, 0.085},
       {"channel3d_a1.25.toml", {"numerics.spacing=1e-2", "case.end_time=0.15"}, 0.15}};
+  std::vector<std::pair<RunOutput, RunOutput>> out;
   for (const auto& [file, sets, energies_until] : runs) {
     const std::string case_file = (kSourceDir / "cases" / file).string();
-    std::vector<std::string> near = sets, all = sets;
-    near.push_back("numerics.wall_sites=near_material");
-    all.push_back("numerics.wall_sites=all");
-    const auto a = run_and_load(parse_case(case_file, near), "near", 1);
-    const auto b = run_and_load(parse_case(case_file, all), "all", 1);
-    ASSERT_EQ(a.summary.at("status"), "completed") << a.failure;
-    ASSERT_EQ(b.summary.at("status"), "completed") << b.failure;
-    const double fa = a.summary.at("front_m").get<double>(),
-                 fb = b.summary.at("front_m").get<double>();
-    std::printf(
-        "  %s: front %.12g m near the material, %.12g m whole tank; %lld and %lld "
-        "particles\n",
-        file.c_str(), fa, fb, a.summary.at("particles").get<long long>(),
-        b.summary.at("particles").get<long long>());
+    std::vector<std::string> with_a = sets, with_b = sets;
+    with_a.push_back(a);
+    with_b.push_back(b);
+    auto ra = run_and_load(parse_case(case_file, with_a), "a", 1);
+    auto rb = run_and_load(parse_case(case_file, with_b), "b", 1);
+    EXPECT_EQ(ra.summary.at("status"), "completed") << ra.failure;
+    EXPECT_EQ(rb.summary.at("status"), "completed") << rb.failure;
+    const double fa = ra.summary.at("front_m").get<double>(),
+                 fb = rb.summary.at("front_m").get<double>();
     EXPECT_NEAR(fa, fb, 1e-6 * fb) << file;
-    ASSERT_EQ(a.summary.at("steps"), b.summary.at("steps")) << file;
-    const auto &ta = a.series["t_s"], &ka = a.series["kinetic_energy"],
-               &kb = b.series["kinetic_energy"];
+    EXPECT_EQ(ra.summary.at("steps"), rb.summary.at("steps")) << file;
+    const auto &ta = ra.series["t_s"], &ka = ra.series["kinetic_energy"],
+               &kb = rb.series["kinetic_energy"];
     double worst = 0.0;
-    for (std::size_t k = 0; k < ta.size() && ta[k] <= energies_until + 1e-12; ++k)
+    for (std::size_t k = 0; k < std::min(ta.size(), kb.size()) && ta[k] <= energies_until + 1e-12;
+         ++k)
       if (kb[k] > 0.0) worst = std::max(worst, std::abs(ka[k] - kb[k]) / kb[k]);
-    std::printf("  %s: kinetic energies differ by at most %.2g of it up to %g s\n", file.c_str(),
-                worst, energies_until);
+    std::printf(
+        "  %s: front %.12g m with %s, %.12g m with %s; kinetic energies differ by at "
+        "most %.2g of it up to %g s\n",
+        file.c_str(), fa, a.c_str(), fb, b.c_str(), worst, energies_until);
     EXPECT_LT(worst, 1e-5) << file;
-    EXPECT_LT(a.summary.at("particles").get<double>(), b.summary.at("particles").get<double>())
-        << file;
+    out.emplace_back(std::move(ra), std::move(rb));
   }
+  return out;
+}
+
+// The flow does not depend on which sites beyond reach are particles; only the order of the
+// particles differs, so the operators' sums differ in round-off. The walls near the material
+// are fewer particles than the whole tank's.
+TEST(WallSites, TheFlowIsTheWholeTanksFlow) {
+  for (const auto& [near, all] :
+       same_flow_both_ways("numerics.wall_sites=near_material", "numerics.wall_sites=all"))
+    EXPECT_LT(near.summary.at("particles").get<double>(),
+              all.summary.at("particles").get<double>());
 }
 
 // Kept neighbour lists (numerics.neighbor_lists = "kept", Verlet lists) hold the same pairs within
-// every radius as lists built every step: the dam break and the 3D channel collapse of the test
-// above run both ways, and differ only where the particles are sorted at other steps (the order
-// of the sums), which the same bars as above separate from a lost pair (a list short of one wall
-// radius moved the energy by 4e-4 and more). Kept, the lists are built at fewer steps than the
-// run takes; built every step, at every one.
+// every radius as lists built every step; the runs differ only where the particles are sorted at
+// other steps (the order of the sums). Kept, the lists are built at fewer steps than the run
+// takes; built every step, at every one.
 TEST(KeptNeighbourLists, GiveTheFlowOfListsBuiltEveryStep) {
-  const std::vector<std::pair<std::string, std::vector<std::string>>> runs = {
-      {"dambreak.toml", {"case.end_time=0.1"}},
-      {"channel3d_a1.25.toml", {"numerics.spacing=1e-2", "case.end_time=0.15"}}};
-  for (const auto& [file, sets] : runs) {
-    const std::string case_file = (kSourceDir / "cases" / file).string();
-    std::vector<std::string> kept = sets, every = sets;
-    kept.push_back("numerics.neighbor_lists=kept");
-    every.push_back("numerics.neighbor_lists=every_step");
-    const auto a = run_and_load(parse_case(case_file, kept), "kept", 1);
-    const auto b = run_and_load(parse_case(case_file, every), "every", 1);
-    ASSERT_EQ(a.summary.at("status"), "completed") << a.failure;
-    ASSERT_EQ(b.summary.at("status"), "completed") << b.failure;
-    const double steps = b.summary.at("steps").get<double>();
-    const double built_kept = a.summary.at("neighbor_builds").get<double>();
-    std::printf("  %s: lists built at %.0f of %.0f steps kept, %.0f of %.0f every step\n",
-                file.c_str(), built_kept, a.summary.at("steps").get<double>(),
-                b.summary.at("neighbor_builds").get<double>(), steps);
-    EXPECT_EQ(b.summary.at("neighbor_builds").get<double>(), steps) << file;
-    EXPECT_LT(built_kept, 0.9 * a.summary.at("steps").get<double>()) << file;
-    const double fa = a.summary.at("front_m").get<double>(),
-                 fb = b.summary.at("front_m").get<double>();
-    EXPECT_NEAR(fa, fb, 1e-6 * fb) << file;
-    const auto &ta = a.series["t_s"], &ka = a.series["kinetic_energy"],
-               &kb = b.series["kinetic_energy"];
-    double worst = 0.0;
-    for (std::size_t k = 0; k < std::min(ta.size(), kb.size()) && ta[k] <= 0.085 + 1e-12; ++k)
-      if (kb[k] > 0.0) worst = std::max(worst, std::abs(ka[k] - kb[k]) / kb[k]);
-    std::printf("  %s: fronts %.12g and %.12g m; kinetic energies differ by at most %.2g of it\n",
-                file.c_str(), fa, fb, worst);
-    EXPECT_LT(worst, 1e-5) << file;
+  for (const auto& [kept, every] :
+       same_flow_both_ways("numerics.neighbor_lists=kept", "numerics.neighbor_lists=every_step")) {
+    const double steps = every.summary.at("steps").get<double>();
+    const double built = kept.summary.at("neighbor_builds").get<double>();
+    std::printf("  lists built at %.0f of %.0f steps kept\n", built, steps);
+    EXPECT_EQ(every.summary.at("neighbor_builds").get<double>(), steps);
+    EXPECT_LT(built, 0.9 * steps);
   }
 }
 
