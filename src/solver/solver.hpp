@@ -55,7 +55,7 @@ struct StepStats {
   int surface_particles = 0;
   int pinned_clusters = 0;
   int collisions = 0;
-  int escaped = 0;          // material particles removed after leaving the domain (remove_escaped)
+  int escaped = 0;  // material particles removed after leaving the domain (remove_escaped)
   // 1 where the step built its neighbour lists at its positions, 0 where it kept earlier ones
   // (lists rebuilt where they were for a restored state count as kept).
   int neighbor_builds = 0;
