@@ -184,5 +184,17 @@ TEST(KeptNeighbourLists, GiveTheFlowOfListsBuiltEveryStep) {
   }
 }
 
+// Without a skin no list outlasts its step: the kept lists are built at every step, and the step
+// is not failed for moving a particle from where they were built (as with lists built every step).
+TEST(KeptNeighbourLists, WithoutASkinAreBuiltEveryStep) {
+  const auto p = parse_case((kSourceDir / "cases" / "column_a1.25.toml").string(),
+                            {"numerics.spacing=5e-3", "case.end_time=0.05",
+                             "numerics.neighbor_skin=0", "numerics.neighbor_lists=kept"});
+  const auto run = run_and_load(p, "no_skin", 1);
+  ASSERT_EQ(run.summary.at("status"), "completed") << run.failure;
+  EXPECT_EQ(run.summary.at("neighbor_builds"), run.summary.at("steps"));
+  EXPECT_EQ(run.summary.at("retried_steps").get<double>(), 0.0);
+}
+
 }  // namespace
 }  // namespace granmps

@@ -62,9 +62,11 @@ void Solver<D>::update_neighbors() {
   list_stamp_ = layout_stamp();
 }
 
+// Only where this step kept the lists of an earlier one: lists built at its start hold as in a
+// run that builds them every step (the skin covers a step at the Courant number).
 template <int D>
 void Solver<D>::check_lists_hold() const {
-  if (dist_ || !s_.keep_neighbor_lists) return;
+  if (dist_ || !s_.keep_neighbor_lists || stats_.neighbor_builds > 0) return;
   const double moved = list_motion().first;
   const double half_skin = 0.5 * s_.neighbor_skin * s_.spacing;
   if (moved >= half_skin)

@@ -132,8 +132,8 @@ class Solver {
   void build_neighbors();
   // The step's lists: those of an earlier step while they hold, else build_neighbors().
   void update_neighbors();
-  // Throws StepFailure where the step has moved a particle half the skin from list_position:
-  // the kept lists would then miss pairs (the retry's shorter step moves it less).
+  // Throws StepFailure where a step that kept its lists has moved a particle half the skin from
+  // list_position: they would then miss pairs (the retry's shorter step moves it less).
   void check_lists_hold() const;
   // The largest distance of a particle from its list_position, and the largest speed, m and m/s.
   std::pair<double, double> list_motion() const;
