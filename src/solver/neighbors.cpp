@@ -18,15 +18,11 @@ void Solver<D>::build_neighbors() {
   // Wall particles added or removed sit out of cell order: sorted now, so that the lists and the
   // loops over them read the neighbours near each other in memory.
   update_wall_sites();
-  const double rmax = std::max({s_.re_density, s_.re_gradient, s_.re_laplacian});
-  // The particles in rows of the lattice's spacing (NeighborList::build).
   // Distributed, the own particles and the ghosts after them keep their places (the halo's
   // lists name them).
-  neighbors_.build(ps_, s_.domain, (rmax + s_.neighbor_skin) * s_.spacing,
-                   dist_            ? NeighborList<D>::Sort::never
-                   : walls_changed_ ? NeighborList<D>::Sort::always
-                                    : NeighborList<D>::Sort::when_disordered,
-                   s_.spacing);
+  build_lists(dist_            ? NeighborList<D>::Sort::never
+              : walls_changed_ ? NeighborList<D>::Sort::always
+                               : NeighborList<D>::Sort::when_disordered);
   walls_changed_ = false;
   ps_.vector("list_position") = ps_.position();
   list_stamp_ = layout_stamp();
@@ -54,12 +50,18 @@ void Solver<D>::update_neighbors() {
   if (layout_stamp() == list_stamp_) return;
   auto& x = ps_.position();
   auto& built_at = ps_.vector("list_position");
-  const double rmax = std::max({s_.re_density, s_.re_gradient, s_.re_laplacian});
   x.swap(built_at);
-  neighbors_.build(ps_, s_.domain, (rmax + s_.neighbor_skin) * s_.spacing,
-                   NeighborList<D>::Sort::never, s_.spacing);
+  build_lists(NeighborList<D>::Sort::never);
   x.swap(built_at);
   list_stamp_ = layout_stamp();
+}
+
+// The lists of all pairs within the largest radius plus the skin, at the particles' positions,
+// the particles in rows of the lattice's spacing (NeighborList::build).
+template <int D>
+void Solver<D>::build_lists(typename NeighborList<D>::Sort sort) {
+  const double rmax = std::max({s_.re_density, s_.re_gradient, s_.re_laplacian});
+  neighbors_.build(ps_, s_.domain, (rmax + s_.neighbor_skin) * s_.spacing, sort, s_.spacing);
 }
 
 // Only where this step kept the lists of an earlier one: lists built at its start hold as in a
@@ -131,12 +133,13 @@ void Solver<D>::update_wall_sites() {
       ps_, *s_.tank_walls, (2.0 * rmax + s_.neighbor_skin) * s_.spacing, s_.all_wall_sites);
 }
 
-#define GRANMPS_SOLVER_NEIGHBORS(D)                                  \
-  template void Solver<D>::build_neighbors();                        \
-  template void Solver<D>::update_neighbors();                       \
-  template void Solver<D>::check_lists_hold() const;                 \
-  template std::pair<double, double> Solver<D>::list_motion() const; \
-  template std::uint64_t Solver<D>::layout_stamp() const;            \
+#define GRANMPS_SOLVER_NEIGHBORS(D)                                     \
+  template void Solver<D>::build_neighbors();                           \
+  template void Solver<D>::update_neighbors();                          \
+  template void Solver<D>::build_lists(typename NeighborList<D>::Sort); \
+  template void Solver<D>::check_lists_hold() const;                    \
+  template std::pair<double, double> Solver<D>::list_motion() const;    \
+  template std::uint64_t Solver<D>::layout_stamp() const;               \
   template void Solver<D>::update_wall_sites();
 GRANMPS_SOLVER_NEIGHBORS(2)
 GRANMPS_SOLVER_NEIGHBORS(3)

@@ -132,6 +132,7 @@ class Solver {
   void build_neighbors();
   // The step's lists: those of an earlier step while they hold, else build_neighbors().
   void update_neighbors();
+  void build_lists(typename NeighborList<D>::Sort sort);  // at the current positions
   // Throws StepFailure where a step that kept its lists has moved a particle half the skin from
   // list_position: they would then miss pairs (the retry's shorter step moves it less).
   void check_lists_hold() const;
