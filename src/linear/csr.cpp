@@ -7,9 +7,11 @@
 namespace granmps {
 
 void CsrRows::set_row_sizes(const std::vector<int>& sizes, int columns) {
+  // Eigen 3.4's assignment of an empty matrix keeps the storage; a swap with one frees it.
+  const auto release = [](auto& A) { std::remove_reference_t<decltype(A)>().swap(A); };
   if (precision_ != stored_) {  // the matrix of the other precision is freed
-    As_ = CsrMatrix<float>();
-    Ad_ = CsrMatrix<double>();
+    release(As_);
+    release(Ad_);
     stored_ = precision_;
   }
   const int n = static_cast<int>(sizes.size());
@@ -17,13 +19,16 @@ void CsrRows::set_row_sizes(const std::vector<int>& sizes, int columns) {
   long nnz = 0;
   for (int s : sizes) nnz += s;
   // The entries are refilled by the caller, so a matrix that must grow is freed before the new
-  // one is allocated (Eigen's growth copies, holding both), with 5% to spare so that the slow
-  // growth of the neighbour counts does not reallocate each step.
+  // one is allocated (Eigen's growth copies, holding both; a block freed below later allocations
+  // stays resident as a hole in the heap). The viscous system and the PPE share this storage and
+  // the PPE's rows hold some 10-15% more entries (its wall rows), so a new matrix has 25% to
+  // spare: the first step's PPE, and the slow growth of the neighbour counts, fit in it. Pages
+  // of the spare that no row reaches are never touched and cost no resident memory.
   const auto allocate = [&](auto& A) {
     if (nnz > A.data().allocatedSize()) {
-      A = std::remove_reference_t<decltype(A)>();
+      release(A);
       A.resize(n, m);
-      A.reserve(nnz + nnz / 20);
+      A.reserve(nnz + nnz / 4);
     } else {
       A.resize(n, m);
     }
