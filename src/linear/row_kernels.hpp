@@ -5,6 +5,10 @@
 #include <array>
 #include <utility>
 
+#if defined(__AVX2__)
+#include <immintrin.h>
+#endif
+
 namespace granmps::linear_detail {
 
 // Rows [lo, hi) of thread t of nt: equal shares of the stored entries (wall and surface rows are
@@ -19,11 +23,31 @@ inline std::pair<int, int> rows_of_thread(const int* outer, int n, int t, int nt
 
 // sum_k a[k] v[col[k]] over k0 <= k < k1 for K interleaved columns of v, in four interleaved
 // parts: a row's multiply-adds then form four short dependency chains instead of one long one
-// (the triangular solves are a recurrence from row to row, and wait on each row's sum).
+// (the triangular solves are a recurrence from row to row, and wait on each row's sum). With
+// AVX2 and K = 3 (the 3D viscous solve's components), each part is a vector of the three values
+// of an entry's column: the same multiply-adds, lane by lane, so the same sums bit for bit, in
+// a third of the instructions (docs/performance.md).
 template <int K, typename T>
 std::array<double, K> row_dot(const T* a, const int* col, int k0, int k1, const double* v) {
   std::array<std::array<double, K>, 4> part{};
   int k = k0;
+#if defined(__AVX2__) && defined(__FMA__)
+  if constexpr (K == 3) {
+    // The fourth lane masked off: read as zero, never past the end of v.
+    const __m256i mask = _mm256_setr_epi64x(-1, -1, -1, 0);
+    __m256d acc[4] = {_mm256_setzero_pd(), _mm256_setzero_pd(), _mm256_setzero_pd(),
+                      _mm256_setzero_pd()};
+    for (; k + 3 < k1; k += 4)
+      for (int h = 0; h < 4; ++h)
+        acc[h] = _mm256_fmadd_pd(_mm256_set1_pd(static_cast<double>(a[k + h])),
+                                 _mm256_maskload_pd(v + col[k + h] * K, mask), acc[h]);
+    for (int h = 0; h < 4; ++h) {
+      alignas(32) double lanes[4];
+      _mm256_store_pd(lanes, acc[h]);
+      for (int c = 0; c < K; ++c) part[h][c] = lanes[c];
+    }
+  }
+#endif
   for (; k + 3 < k1; k += 4)
     for (int h = 0; h < 4; ++h)
       for (int c = 0; c < K; ++c) part[h][c] += a[k + h] * v[col[k + h] * K + c];
