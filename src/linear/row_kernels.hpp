@@ -3,6 +3,7 @@
 #pragma once
 #include <algorithm>
 #include <array>
+#include <type_traits>
 #include <utility>
 
 #if defined(__AVX2__)
@@ -24,15 +25,26 @@ inline std::pair<int, int> rows_of_thread(const int* outer, int n, int t, int nt
 // sum_k a[k] v[col[k]] over k0 <= k < k1 for K interleaved columns of v, in four interleaved
 // parts: a row's multiply-adds then form four short dependency chains instead of one long one
 // (the triangular solves are a recurrence from row to row, and wait on each row's sum). With
-// AVX2 and K = 3 (the 3D viscous solve's components), each part is a vector of the three values
-// of an entry's column: the same multiply-adds, lane by lane, so the same sums bit for bit, in
-// a third of the instructions (docs/performance.md).
+// AVX2 the parts are vectors: for K = 1 (the PPE) the four parts are the lanes of one vector,
+// four entries' single-precision values widened by one instruction; for K = 3 (the 3D viscous
+// solve's components) each part is a vector of the three values of an entry's column. The same
+// multiply-adds, lane by lane, so the same sums bit for bit, in fewer instructions
+// (docs/performance.md).
 template <int K, typename T>
 std::array<double, K> row_dot(const T* a, const int* col, int k0, int k1, const double* v) {
   std::array<std::array<double, K>, 4> part{};
   int k = k0;
 #if defined(__AVX2__) && defined(__FMA__)
-  if constexpr (K == 3) {
+  if constexpr (K == 1 && std::is_same_v<T, float>) {
+    __m256d acc = _mm256_setzero_pd();
+    for (; k + 3 < k1; k += 4) {
+      const __m256d x = _mm256_setr_pd(v[col[k]], v[col[k + 1]], v[col[k + 2]], v[col[k + 3]]);
+      acc = _mm256_fmadd_pd(_mm256_cvtps_pd(_mm_loadu_ps(a + k)), x, acc);
+    }
+    alignas(32) double lanes[4];
+    _mm256_store_pd(lanes, acc);
+    for (int h = 0; h < 4; ++h) part[h][0] = lanes[h];
+  } else if constexpr (K == 3) {
     // The fourth lane masked off: read as zero, never past the end of v.
     const __m256i mask = _mm256_setr_epi64x(-1, -1, -1, 0);
     __m256d acc[4] = {_mm256_setzero_pd(), _mm256_setzero_pd(), _mm256_setzero_pd(),
