@@ -19,7 +19,7 @@ CaseExtent build_incline(CaseBuild<D>& c) {
   const double l0 = c.l0;
   const double theta = p.number("incline.angle") * std::numbers::pi / 180.0;
   const double depth = p.number("incline.depth");
-  const double re_max = std::max({s.re_density, s.re_gradient, s.re_laplacian});
+  const double re_max = s.largest_re();
   const double skin_radius = (re_max + s.neighbor_skin) * l0;
   const double length = p.given("incline.length") ? p.number("incline.length")
                                                   : std::ceil(4.0 * skin_radius / l0) * l0;

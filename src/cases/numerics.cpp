@@ -243,7 +243,7 @@ void read_density_relaxation(const CaseParams& p, double material_top, SolverSet
 
 template <int D>
 int boundary_layers(const SolverSettings<D>& s, int wall_layers) {
-  const double re_max = std::max({s.re_density, s.re_gradient, s.re_laplacian});
+  const double re_max = s.largest_re();
   return std::max(wall_layers, static_cast<int>(std::ceil(re_max - 1e-9)));
 }
 

@@ -508,6 +508,7 @@ class CaseRun {
         solver_.time() > 0 ? loop_seconds / solver_.time() : 0.0;
     j["ppe_iterations_per_step"] = st_.steps > 0 ? st_.ppe_iterations / st_.steps : 0.0;
     j["viscosity_iterations_per_step"] = st_.steps > 0 ? st_.viscosity_iterations / st_.steps : 0.0;
+    // Steps that built their neighbour lists (numerics.neighbor_lists), on process 0.
     j["neighbor_builds"] = st_.neighbor_builds;
     nlohmann::json phases;
     for (int ph = 0; ph < phase_count; ++ph)

@@ -22,9 +22,8 @@ void Solver<D>::distribute(MPI_Comm comm) {
 template <int D>
 void Solver<D>::add_ghosts() {
   if (!dist_) return;
-  const double rmax = std::max({s_.re_density, s_.re_gradient, s_.re_laplacian});
   // The radius of the neighbour lists: every neighbour of an own particle is own or a ghost.
-  dist_->halo.build(ps_, (rmax + s_.neighbor_skin) * s_.spacing, dist_->comm);
+  dist_->halo.build(ps_, s_.list_radius(), dist_->comm);
 }
 
 template <int D>

@@ -60,8 +60,7 @@ void Solver<D>::update_neighbors() {
 // the particles in rows of the lattice's spacing (NeighborList::build).
 template <int D>
 void Solver<D>::build_lists(typename NeighborList<D>::Sort sort) {
-  const double rmax = std::max({s_.re_density, s_.re_gradient, s_.re_laplacian});
-  neighbors_.build(ps_, s_.domain, (rmax + s_.neighbor_skin) * s_.spacing, sort, s_.spacing);
+  neighbors_.build(ps_, s_.domain, s_.list_radius(), sort, s_.spacing);
 }
 
 // Only where this step kept the lists of an earlier one: lists built at its start hold as in a
@@ -128,9 +127,9 @@ void Solver<D>::update_wall_sites() {
   // A wall particle enters the step through a material particle's list (radius rmax + skin)
   // and reads, for its own number density and PPE row, the sites within rmax of it: sites
   // farther than their sum from all the material take part in nothing (docs/method.md, Walls).
-  const double rmax = std::max({s_.re_density, s_.re_gradient, s_.re_laplacian});
-  walls_changed_ |= wall_sites_.update(
-      ps_, *s_.tank_walls, (2.0 * rmax + s_.neighbor_skin) * s_.spacing, s_.all_wall_sites);
+  walls_changed_ |= wall_sites_.update(ps_, *s_.tank_walls,
+                                       (2.0 * s_.largest_re() + s_.neighbor_skin) * s_.spacing,
+                                       s_.all_wall_sites);
 }
 
 #define GRANMPS_SOLVER_NEIGHBORS(D)                                     \

@@ -1,5 +1,6 @@
 // Numerical settings of one run, resolved from the case file (units in comments).
 #pragma once
+#include <algorithm>
 #include <array>
 #include <optional>
 #include <string>
@@ -42,6 +43,10 @@ struct SolverSettings {
   // Lists kept from step to step while every particle lies within skin/2 of where they were
   // built (numerics.neighbor_lists; docs/method.md, Neighbours and memory); else built every step.
   bool keep_neighbor_lists = true;
+  // The largest radius an operator uses, in l0, and the neighbour lists' radius, it plus the
+  // skin, in m (the lists, the halo of a distributed run and the wall sites follow them).
+  double largest_re() const { return std::max({re_density, re_gradient, re_laplacian}); }
+  double list_radius() const { return (largest_re() + neighbor_skin) * spacing; }
 
   double courant = 0.2;
   double courant_limit = 1.0;           // a step with u_max dt / l0 above this fails
