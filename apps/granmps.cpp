@@ -12,6 +12,7 @@
 #include "cases/params.hpp"
 #include "commands/bench.hpp"
 #include "commands/converge.hpp"
+#include "commands/launch_runs.hpp"
 #include "commands/piv.hpp"
 #include "commands/regime_outputs.hpp"
 #include "commands/run.hpp"
@@ -19,10 +20,8 @@
 #include "commands/scaling_bench.hpp"
 #include "commands/sweep.hpp"
 #include "core/exit_codes.hpp"
-#include "io/checkpoint.hpp"
 #include "io/render.hpp"
 #include "io/scripts.hpp"
-#include "solver/solver.hpp"
 
 using namespace granmps;
 
@@ -280,12 +279,11 @@ int launched_rank() {
 // The chosen subcommand; its errors map to the exit codes. Distributed (mpirun granmps run),
 // the failures of the case, the checkpoint, a step, a signal or an output reach every process
 // together (commands/run_ranks.hpp) and process 0 reports them; any other failure is this
-// process's alone: it says so and stops the launch, whose other processes would wait for it.
-int dispatch(const Cli& c) {
+// process's alone: it says so and stops the launch, whose other processes would wait for it,
+// but where they serve the runs of process 0's command (`served`: commands/launch_runs.hpp),
+// which ends their service instead.
+int dispatch(const Cli& c, bool served) {
   const bool reports = launched_rank() == 0;
-  const auto report = [&](const std::string& line) {
-    if (reports) fmt::print(stderr, "{}\n", line);
-  };
   try {
     if (*c.check) return check(c.case_file, c.sets);
     if (*c.run) return run_command(c);
@@ -303,39 +301,23 @@ int dispatch(const Cli& c) {
     if (*c.plot) return plot_run(c.run_dir);
     if (*c.sweep) return run_sweep(c.sweep_opt);
     if (*c.converge) return run_converge(c.converge_opt);
-    if (*c.validate) return run_validation(c.quick, c.processes);
+    if (*c.validate)
+      return served ? validate_on_launch(c.quick) : run_validation(c.quick, c.processes);
     if (*c.piv) return run_piv(c.piv_opt);
     if (*c.regimes) return print_regime_table(c.regimes_opt);
     if (*c.reference) {
       fmt::print("{}", case_reference_markdown());
       return exit_ok;
     }
-  } catch (const CaseError& e) {
-    report(fmt::format("granmps: error: {}", e.what()));
-    return exit_bad_case;
-  } catch (const PivError& e) {
-    report(fmt::format("granmps: error: {}", e.what()));
-    return exit_bad_case;
-  } catch (const RunInterrupted& e) {
-    report(fmt::format("granmps: {}", e.what()));
-    return exit_interrupted;
-  } catch (const CheckpointError& e) {
-    report(fmt::format("granmps: error: {}", e.what()));
-    return exit_bad_case;
-  } catch (const StepFailure& e) {
-    report(fmt::format("granmps: simulation failed: {}", e.what()));
-    return exit_numerical;
-  } catch (const SharedFailure& e) {
-    report(fmt::format("granmps: error: {}", e.what()));
-    return exit_io;
-  } catch (const std::exception& e) {
-    if (launched_ranks() > 1) {
-      fmt::print(stderr, "granmps: error on process {} of {}: {}; stopping every process\n",
-                 launched_rank(), launched_ranks(), e.what());
-      MPI_Abort(MPI_COMM_WORLD, exit_io);
+  } catch (...) {
+    const FailureExit f = failure_exit(std::current_exception());
+    if (f.local && launched_ranks() > 1 && !served) {
+      fmt::print(stderr, "{} (on process {} of {}); stopping every process\n", f.line,
+                 launched_rank(), launched_ranks());
+      MPI_Abort(MPI_COMM_WORLD, f.status);
     }
-    fmt::print(stderr, "granmps: error: {}\n", e.what());
-    return exit_io;
+    if (f.local || reports) fmt::print(stderr, "{}\n", f.line);
+    return f.status;
   }
   return exit_usage;
 }
@@ -362,26 +344,43 @@ int main(int argc, char** argv) {
   } catch (const CLI::ParseError& e) {
     return app.exit(e) == 0 ? exit_ok : exit_usage;
   }
-  // `run` splits a case among the processes of an MPI launch; every other command would run
-  // whole in each of them and write the same files. The commands that start runs launch each
-  // on N processes themselves (--processes N).
+  // `run` splits a case among the processes of an MPI launch; the commands that start runs
+  // drive them from process 0 and run each on every process (commands/launch_runs.hpp); every
+  // other command would run whole in each process and write the same files.
   if (const int ranks = launched_ranks(); ranks > 1) {
-    if (!*cli.run && !(*cli.bench && !cli.scaling.case_file.empty())) {
-      const bool starts_runs = *cli.sweep || *cli.converge || *cli.validate;
+    const bool starts_runs = *cli.sweep || *cli.converge || *cli.validate;
+    if (!*cli.run && !(*cli.bench && !cli.scaling.case_file.empty()) && !starts_runs) {
       if (launched_rank() == 0)
         fmt::print(stderr,
                    "granmps: error: started as one of {} MPI processes (mpirun -np {}); only "
-                   "`granmps run` runs distributed (and `granmps bench --case`): {}\n",
-                   ranks, ranks,
-                   starts_runs ? fmt::format("run this command without mpirun and give it "
-                                             "--processes {} to launch each of its runs on {} "
-                                             "processes",
-                                             ranks, ranks)
-                               : std::string("run this command without mpirun (or with -np 1) "
-                                             "and give it threads with --threads N"));
+                   "`granmps run`, `sweep`, `converge`, `validate` and `bench --case` run "
+                   "distributed: run this command without mpirun (or with -np 1) and give it "
+                   "threads with --threads N\n",
+                   ranks, ranks);
       return exit_usage;
     }
     start_launched_mpi();
+    // Served where MPI finds the launch that the environment names (a process given the
+    // variables by hand is one process alone and runs the command as such).
+    if (starts_runs && launch_serves_runs()) {
+      const int launched = launch_processes();
+      int& processes = *cli.sweep      ? cli.sweep_opt.processes
+                       : *cli.converge ? cli.converge_opt.processes
+                                       : cli.processes;
+      if (processes != 1 && processes != launched) {
+        if (launched_rank() == 0)
+          fmt::print(stderr,
+                     "granmps: error: --processes {} under mpirun -np {}: each run takes every "
+                     "process of the launch; give no --processes (or --processes {})\n",
+                     processes, launched, launched);
+        return exit_usage;
+      }
+      processes = launched;
+      if (launched_rank() != 0) return serve_launch_runs();
+      const int status = dispatch(cli, true);
+      end_launch_runs(status);
+      return status;
+    }
   }
-  return dispatch(cli);
+  return dispatch(cli, false);
 }

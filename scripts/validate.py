@@ -11,7 +11,11 @@ REF = os.path.join(ROOT, "tests", "data")  # copies of ../shared/reference
 QUICK = "--quick" in sys.argv[1:]
 # The MPI launcher of every run, "mpiexec -n N" (granmps validate --processes N), or none.
 LAUNCH = os.environ.get("GRANMPS_LAUNCH", "").split()
-RANKS = int(LAUNCH[-1]) if LAUNCH else 1
+# Under `mpirun -np N granmps validate` the runs are asked of granmps itself, which runs each on
+# the N processes of that launch: a request line on the socket GRANMPS_RUN_FD, the run's exit
+# status back (src/commands/launch_runs.hpp).
+RUN_FD = os.environ.get("GRANMPS_RUN_FD")
+RANKS = int(os.environ.get("GRANMPS_RUN_PROCESSES", "1")) if RUN_FD else int(LAUNCH[-1]) if LAUNCH else 1
 OUT = os.path.join(os.environ.get("GRANMPS_VALIDATION_DIR", os.path.join(ROOT, "runs")),
                    ("validation_quick" if QUICK else "validation") + (f"_{RANKS}_processes" if RANKS > 1 else ""))
 
@@ -24,6 +28,20 @@ def spacing_of(case):
     raise SystemExit(f"{case}: no numerics.spacing")
 
 
+def run_on_launch(case, out, sets):
+    """One run on the processes of the MPI launch that runs this script (RUN_FD)."""
+    global RUN_SOCKET
+    if RUN_SOCKET is None:
+        import socket
+        RUN_SOCKET = socket.socket(fileno=int(RUN_FD)).makefile("rw")
+    RUN_SOCKET.write(json.dumps({"case": case, "out": out, "sets": sets, "force": True}) + "\n")
+    RUN_SOCKET.flush()
+    return int(RUN_SOCKET.readline() or "1")
+
+
+RUN_SOCKET = None
+
+
 def run(case, name, *sets, coarsen=True):
     out = os.path.join(OUT, name)
     cmd = LAUNCH + [EXE, "run", os.path.join(ROOT, "cases", case), "--out", out, "--force", "--quiet"]
@@ -34,7 +52,10 @@ def run(case, name, *sets, coarsen=True):
           flush=True)
     for s in sets:
         cmd += ["--set", s]
-    subprocess.run(cmd, check=False)
+    if RUN_FD:
+        run_on_launch(cmd[cmd.index("run") + 1], out, [cmd[i + 1] for i, w in enumerate(cmd) if w == "--set"])
+    else:
+        subprocess.run(cmd, check=False)
     with open(os.path.join(out, "summary.json")) as f:
         summary = json.load(f)
     with open(os.path.join(out, "timeseries.csv")) as f:

@@ -39,18 +39,20 @@ TEST(Commands, EveryCommandHasHelp) {
 // command refuses before it writes anything (the environment of an Open MPI and an MPICH launch).
 // Under mpirun only `run` is distributed (tests/mpi/test_distributed_runs.py runs it); any other
 // command would run whole in every process, and refuses before it writes anything.
-TEST(Commands, OnlyRunRunsAsSeveralMpiProcesses) {
+TEST(Commands, OnlyTheCommandsThatRunCasesRunAsSeveralMpiProcesses) {
   const fs::path dir = fs::temp_directory_path() / fmt::format("granmps_cmd_mpi_{}", ::getpid());
   fs::remove_all(dir);
+  // A command that would run whole in every process and write the same files is refused, with
+  // what to do instead (the commands that run cases under mpirun: tests/mpi/).
   for (const char* env : {"OMPI_COMM_WORLD_SIZE=2", "PMI_SIZE=2"}) {
     const auto [rc, out] = shell(
-        fmt::format("{} {} sweep {}/cases/hydrostatic.toml --out {} --vary case.end_time=0.01,0.02",
-                    env, kExe.string(), kSourceDir.string(), dir.string()));
+        fmt::format("{} {} bench --quick --json {}/bench.json", env, kExe.string(), dir.string()));
     EXPECT_EQ(rc, 1) << env << ": " << out;
     EXPECT_NE(out.find("2 MPI processes"), std::string::npos) << out;
-    EXPECT_NE(out.find("only `granmps run` runs distributed"), std::string::npos) << out;
-    // sweep starts runs: the message says how to launch each of them distributed.
-    EXPECT_NE(out.find("--processes 2"), std::string::npos) << out;
+    EXPECT_NE(out.find("only `granmps run`, `sweep`, `converge`, `validate` and `bench --case`"),
+              std::string::npos)
+        << out;
+    EXPECT_NE(out.find("without mpirun (or with -np 1)"), std::string::npos) << out;
     EXPECT_FALSE(fs::exists(dir)) << env;
   }
   // One rank is a plain run.

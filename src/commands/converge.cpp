@@ -13,6 +13,7 @@
 
 #include "cases/builder.hpp"
 #include "cases/params.hpp"
+#include "commands/launch_runs.hpp"
 #include "commands/run.hpp"
 #include "commands/sweep.hpp"
 #include "core/exit_codes.hpp"
@@ -385,7 +386,7 @@ int run_converge(const ConvergeOptions& opt) {
                                            : fs::path(opt.out_dir);
   prepare_runs_directory(dir, opt.force, "convergence");
   // The thread budget is shared by the runs side by side (--jobs, of one level's realisations).
-  const int jobs = std::max(1, std::min(opt.jobs, opt.samples));
+  const int jobs = launch_serves_runs() ? 1 : std::max(1, std::min(opt.jobs, opt.samples));
   const int budget = opt.threads > 0 ? opt.threads : omp_get_num_procs();
   const int threads = std::max(1, budget / (jobs * opt.processes));
   fmt::print(stderr, "granmps converge: {} levels of {}, spacing ratio {}{}, {} -> {}\n",

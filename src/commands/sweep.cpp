@@ -14,6 +14,7 @@
 #include <stdexcept>
 
 #include "cases/params.hpp"
+#include "commands/launch_runs.hpp"
 #include "commands/run.hpp"
 #include "core/exit_codes.hpp"
 #include "io/atomic_file.hpp"
@@ -50,9 +51,25 @@ std::string file_safe(const std::string& v) {
 std::vector<int> run_variants(const std::string& case_file, const std::vector<std::string>& sets,
                               const std::vector<Variant>& variants, int jobs, int threads_each,
                               int processes) {
+  std::vector<int> status(variants.size(), -1);
+  // Under an MPI launch each run takes every process of it, one after another; a run stopped by
+  // a signal stops the rest.
+  if (launch_serves_runs()) {
+    for (std::size_t i = 0; i < variants.size(); ++i) {
+      if (i > 0 && status[i - 1] == exit_interrupted) {
+        status[i] = exit_not_started;
+        continue;
+      }
+      std::vector<std::string> all = sets;
+      all.insert(all.end(), variants[i].sets.begin(), variants[i].sets.end());
+      fmt::print(stderr, "  started {}\n", variants[i].label);
+      status[i] = run_on_launch({case_file, all, variants[i].dir.string(), threads_each, false});
+      fmt::print(stderr, "  finished {} (exit {})\n", variants[i].label, status[i]);
+    }
+    return status;
+  }
   // By variant: the oldest running is the first, so that results come back in order.
   std::map<std::size_t, pid_t> running;
-  std::vector<int> status(variants.size(), -1);
   std::size_t next = 0;
   const auto start = [&](std::size_t i) {
     std::vector<std::string> args = mpi_launcher(processes);
@@ -205,7 +222,9 @@ int run_sweep(const SweepOptions& opt) {
   prepare_runs_directory(dir, opt.force, "sweep");
 
   const int budget = opt.threads > 0 ? opt.threads : omp_get_num_procs();
-  const int jobs = std::max(1, std::min<int>(opt.jobs, static_cast<int>(values.size())));
+  const int jobs = launch_serves_runs()
+                       ? 1
+                       : std::max(1, std::min<int>(opt.jobs, static_cast<int>(values.size())));
   const int threads_each = std::max(1, budget / (jobs * opt.processes));
   fmt::print(stderr, "granmps sweep: {} runs of {} over {} = {}, {} at a time with {} -> {}\n",
              values.size(), opt.case_file, key, opt.vary.substr(eq + 1), jobs,

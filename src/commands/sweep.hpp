@@ -33,6 +33,8 @@ struct Variant {
 // directory, `jobs` at a time with threads_each threads each (on `processes` MPI processes each,
 // through mpi_launcher, with threads_each threads per process), printing a line on stderr as
 // each starts and finishes (sweep's and converge's progress); returns their exit statuses.
+// Under an MPI launch (commands/launch_runs.hpp) each runs on every process of it instead, one
+// after another.
 std::vector<int> run_variants(const std::string& case_file, const std::vector<std::string>& sets,
                               const std::vector<Variant>& variants, int jobs, int threads_each,
                               int processes);

@@ -2,6 +2,8 @@
 // parameter sweep (scripts/plot_run.py, matplotlib: figures are easier to keep right there than
 // in C++, and the script also works on its own), and the validation table (scripts/validate.py).
 #pragma once
+#include <sys/types.h>
+
 #include <filesystem>
 #include <string>
 #include <vector>
@@ -29,5 +31,9 @@ int plot_convergence(const std::filesystem::path& table_csv, const std::filesyst
 // each case on N MPI processes (mpi_launcher) where N > 1; it prints a table of result against
 // reference and exits 0 when every row holds.
 int run_validation(bool quick, int processes);
+// run_validation in two halves: the script started (its process, or -1 having said why not), and
+// its exit status waited for (1 where the wait fails, having said why).
+pid_t start_validation(bool quick, int processes);
+int wait_script(pid_t pid);
 
 }  // namespace granmps

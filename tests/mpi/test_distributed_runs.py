@@ -143,6 +143,66 @@ def test_sweep_and_converge_launch_each_run_on_two_processes(tmp_path):
         assert summary(tmp_path / "converge" / f"level_{level}")["processes"] == 2
 
 
+def test_sweep_and_converge_under_mpirun_run_each_run_on_its_processes(tmp_path):
+    # `mpirun -np 2 granmps sweep` (and converge): process 0 drives the command and every run
+    # takes both processes of the launch, one after another (src/commands/launch_runs.hpp).
+    # Each run is the computation of `mpiexec -n 2 granmps run`, so its time series is the same
+    # byte for byte as that of the sweep that starts its runs so (--processes 2).
+    env = dict(ENV, GRANMPS_MPIEXEC=f"{MPIEXEC} --oversubscribe")
+    case = [str(SOURCE / "cases/column_a1.25.toml"), "--set", "numerics.spacing=5e-3"]
+    vary = ["--vary", "case.end_time=0.05,0.1"]
+    launched = [MPIEXEC, "--oversubscribe", "-np", "2", EXE, "sweep"] + case + vary + [
+        "--threads", "2", "--out", str(tmp_path / "launched")]
+    result = subprocess.run(launched, env=ENV, capture_output=True, text=True, timeout=600)
+    assert result.returncode == 0, result.stderr
+    assert "2 MPI processes of 1 thread each" in result.stderr
+    spawned = [EXE, "sweep"] + case + vary + ["--processes", "2", "--threads", "2", "--out",
+                                              str(tmp_path / "spawned")]
+    result = subprocess.run(spawned, env=env, capture_output=True, text=True, timeout=600)
+    assert result.returncode == 0, result.stderr
+    for value in ("0.05", "0.1"):
+        run = f"case.end_time_{value}"
+        s = summary(tmp_path / "launched" / run)
+        assert s["processes"] == 2 and s["status"] == "completed"
+        assert ((tmp_path / "launched" / run / "timeseries.csv").read_bytes() ==
+                (tmp_path / "spawned" / run / "timeseries.csv").read_bytes())
+    table = (tmp_path / "launched" / "sweep.csv").read_text().splitlines()
+    assert len(table) == 3 and all(",completed," in row for row in table[1:])
+    result = granmps(["converge"] + case + ["--set", "case.end_time=0.05", "--levels", "2",
+                                            "--out", str(tmp_path / "converge")], processes=2)
+    for level in (0, 1):
+        assert summary(tmp_path / "converge" / f"level_{level}")["processes"] == 2
+    assert (tmp_path / "converge" / "converge.csv").exists()
+    # A command that would write the same files in every process is refused, and a failure of
+    # process 0's command (an existing directory) ends the launch with its exit status.
+    refused = granmps(["bench", "--quick"], processes=2, check=False)
+    assert refused.returncode == 1 and "run this command without mpirun" in refused.stderr
+    again = granmps(["sweep"] + case + vary + ["--out", str(tmp_path / "launched")], processes=2,
+                    check=False)
+    assert again.returncode == 4 and "pass --force" in again.stderr
+
+
+def test_validate_under_mpirun_runs_each_case_on_its_processes(tmp_path):
+    # `mpirun -np 2 granmps validate`: scripts/validate.py asks granmps for each run over a
+    # socket, and the run takes both processes. The whole table takes tens of minutes (measured
+    # in docs/scaling.md); here its first case, the hydrostatic tank, must complete on two
+    # processes, then the launch is stopped.
+    env = dict(ENV, GRANMPS_VALIDATION_DIR=str(tmp_path))
+    command = [MPIEXEC, "--oversubscribe", "-np", "2", EXE, "validate", "--quick"]
+    launch = subprocess.Popen(command, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                              text=True)
+    first = tmp_path / "validation_quick_2_processes" / "hydrostatic" / "summary.json"
+    deadline = time.time() + 300
+    while not first.exists() and time.time() < deadline and launch.poll() is None:
+        time.sleep(0.2)
+    launch.terminate()
+    _, err = launch.communicate(timeout=120)
+    assert first.exists(), err
+    s = json.loads(first.read_text())
+    assert s["processes"] == 2 and s["status"] == "completed"
+    assert "running hydrostatic.toml (quick: twice the spacing) on 2 processes" in err
+
+
 def test_dambreak_front_as_on_one_process(tmp_path):
     granmps(["run"] + DAMBREAK + ["--out", str(tmp_path / "one")])
     granmps(["run"] + DAMBREAK + ["--out", str(tmp_path / "two")], processes=2)
