@@ -348,12 +348,14 @@ int main(int argc, char** argv) {
   // drive them from process 0 and run each on every process (commands/launch_runs.hpp); every
   // other command would run whole in each process and write the same files.
   if (const int ranks = launched_ranks(); ranks > 1) {
-    const bool starts_runs = *cli.sweep || *cli.converge || *cli.validate;
-    if (!*cli.run && !(*cli.bench && !cli.scaling.case_file.empty()) && !starts_runs) {
+    const bool scaling = *cli.bench && !cli.scaling.case_file.empty();
+    const bool starts_runs =
+        *cli.sweep || *cli.converge || *cli.validate || (*cli.bench && !scaling);
+    if (!*cli.run && !scaling && !starts_runs) {
       if (launched_rank() == 0)
         fmt::print(stderr,
                    "granmps: error: started as one of {} MPI processes (mpirun -np {}); only "
-                   "`granmps run`, `sweep`, `converge`, `validate` and `bench --case` run "
+                   "`granmps run`, `sweep`, `converge`, `validate` and `bench` run "
                    "distributed: run this command without mpirun (or with -np 1) and give it "
                    "threads with --threads N\n",
                    ranks, ranks);
@@ -364,9 +366,11 @@ int main(int argc, char** argv) {
     // variables by hand is one process alone and runs the command as such).
     if (starts_runs && launch_serves_runs()) {
       const int launched = launch_processes();
+      int unused = 1;  // bench has no --processes
       int& processes = *cli.sweep      ? cli.sweep_opt.processes
                        : *cli.converge ? cli.converge_opt.processes
-                                       : cli.processes;
+                       : *cli.validate ? cli.processes
+                                       : unused;
       if (processes != 1 && processes != launched) {
         if (launched_rank() == 0)
           fmt::print(stderr,

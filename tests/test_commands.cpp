@@ -45,11 +45,11 @@ TEST(Commands, OnlyTheCommandsThatRunCasesRunAsSeveralMpiProcesses) {
   // A command that would run whole in every process and write the same files is refused, with
   // what to do instead (the commands that run cases under mpirun: tests/mpi/).
   for (const char* env : {"OMPI_COMM_WORLD_SIZE=2", "PMI_SIZE=2"}) {
-    const auto [rc, out] = shell(
-        fmt::format("{} {} bench --quick --json {}/bench.json", env, kExe.string(), dir.string()));
+    const auto [rc, out] =
+        shell(fmt::format("{} {} render {}", env, kExe.string(), (dir / "run").string()));
     EXPECT_EQ(rc, 1) << env << ": " << out;
     EXPECT_NE(out.find("2 MPI processes"), std::string::npos) << out;
-    EXPECT_NE(out.find("only `granmps run`, `sweep`, `converge`, `validate` and `bench --case`"),
+    EXPECT_NE(out.find("only `granmps run`, `sweep`, `converge`, `validate` and `bench` run"),
               std::string::npos)
         << out;
     EXPECT_NE(out.find("without mpirun (or with -np 1)"), std::string::npos) << out;

@@ -14,6 +14,7 @@
 #include <tuple>
 #include <utility>
 
+#include "commands/launch_runs.hpp"
 #include "io/atomic_file.hpp"
 #include "io/process.hpp"
 #include "solver/solver.hpp"
@@ -47,25 +48,36 @@ const std::vector<SolverVariant>& solver_variants() {
   return variants;
 }
 
-// Runs one case in a child `granmps run`: its summary and the child's peak resident memory.
+// Runs one case in a child `granmps run`: its summary and the child's peak resident memory. Under
+// an MPI launch the case runs on every process of it instead (commands/launch_runs.hpp), and the
+// memory is the sum of the processes' peaks.
 std::pair<nlohmann::json, double> run_child(const BenchRun& b, const fs::path& out) {
-  std::vector<std::string> args = {
-      self_executable(), "run", b.case_file.string(), "--out", out.string(), "--force", "--quiet"};
-  if (b.threads > 0) {
-    args.push_back("--threads");
-    args.push_back(std::to_string(b.threads));
+  int status = 0;
+  double memory = 0.0;
+  if (launch_serves_runs()) {
+    status = run_on_launch({b.case_file.string(), b.sets, out.string(), b.threads, true}, &memory);
+  } else {
+    std::vector<std::string> args = {self_executable(), "run",        b.case_file.string(),
+                                     "--out",           out.string(), "--force",
+                                     "--quiet"};
+    if (b.threads > 0) {
+      args.push_back("--threads");
+      args.push_back(std::to_string(b.threads));
+    }
+    for (const auto& s : b.sets) {
+      args.push_back("--set");
+      args.push_back(s);
+    }
+    const ProcessResult run = wait_process(spawn_process(args), b.label);
+    status = run.status;
+    memory = run.peak_memory_bytes;
   }
-  for (const auto& s : b.sets) {
-    args.push_back("--set");
-    args.push_back(s);
-  }
-  const ProcessResult run = wait_process(spawn_process(args), b.label);
-  if (run.status != 0)
+  if (status != 0)
     throw std::runtime_error(fmt::format("bench: the run {} failed (exit status {}); see {}",
-                                         b.label, run.status, out.string()));
+                                         b.label, status, out.string()));
   nlohmann::json s = nlohmann::json::parse(read_file(out / "summary.json"));
   fs::remove_all(out);
-  return {std::move(s), static_cast<double>(run.peak_memory_bytes)};
+  return {std::move(s), memory};
 }
 
 using ChildRuns = std::vector<std::pair<nlohmann::json, double>>;
@@ -80,6 +92,7 @@ nlohmann::json record_of(const BenchRun& b, const ChildRuns& runs) {
   r["case"] = b.label;
   r["case_file"] = b.case_file.string();
   r["solver"] = b.solver;
+  r["processes"] = s.value("processes", 1);  // MPI processes, each of `threads` threads
   for (const char* k :
        {"particles", "fluid_particles", "threads", "steps", "simulated_seconds", "wall_seconds",
         "startup_seconds", "loop_wall_seconds", "particle_steps_per_second",
@@ -409,6 +422,11 @@ int run_bench(const BenchOptions& opt) {
   }
   const fs::path dir = fs::temp_directory_path() / fmt::format("granmps_bench_{}", ::getpid());
   fs::create_directories(dir);
+  if (launch_serves_runs())
+    fmt::print(
+        "every run on the {} MPI processes of this launch, {} thread{} each; B/part: the "
+        "processes' peaks summed\n",
+        launch_processes(), threads, threads == 1 ? "" : "s");
   print_header();
   const MachineState before = machine_state(threads);
   nlohmann::json records = nlohmann::json::array();

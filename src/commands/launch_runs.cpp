@@ -11,6 +11,8 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <fstream>
+#include <limits>
 #include <nlohmann/json.hpp>
 #include <stdexcept>
 #include <thread>
@@ -104,6 +106,34 @@ int run_here(const LaunchedRun& run, bool reports) {
   }
 }
 
+// Starts a new measure of this process's peak resident memory (Linux's VmHWM, reset through
+// clear_refs); false where it cannot.
+bool reset_peak_memory() {
+  std::ofstream refs("/proc/self/clear_refs");
+  refs << "5";
+  refs.flush();
+  return static_cast<bool>(refs);
+}
+
+// This process's peak resident memory since the reset, in bytes (NaN where unknown).
+double peak_memory() {
+  std::ifstream status("/proc/self/status");
+  for (std::string line; std::getline(status, line);)
+    if (line.rfind("VmHWM:", 0) == 0) return 1024.0 * std::strtod(line.c_str() + 6, nullptr);
+  return std::numeric_limits<double>::quiet_NaN();
+}
+
+// run_here between the measures of the peak memory, summed over the processes onto process 0.
+int measured_run_here(const LaunchedRun& run, bool reports, double* peak_memory_bytes) {
+  const bool measured = reset_peak_memory();
+  const int status = run_here(run, reports);
+  const double mine = measured ? peak_memory() : std::numeric_limits<double>::quiet_NaN();
+  double sum = 0.0;
+  MPI_Reduce(&mine, &sum, 1, MPI_DOUBLE, MPI_SUM, 0, launched_comm());
+  if (peak_memory_bytes) *peak_memory_bytes = sum;
+  return status;
+}
+
 LaunchedRun run_from_json(const nlohmann::json& j) {
   LaunchedRun run;
   run.case_file = j.at("case").get<std::string>();
@@ -116,21 +146,21 @@ LaunchedRun run_from_json(const nlohmann::json& j) {
 
 }  // namespace
 
-int run_on_launch(const LaunchedRun& run) {
+int run_on_launch(const LaunchedRun& run, double* peak_memory_bytes) {
   const nlohmann::json message = {{"case", run.case_file},
                                   {"sets", run.sets},
                                   {"out", run.out_dir},
                                   {"threads", run.threads},
                                   {"force", run.force}};
   broadcast_message(message.dump());
-  return run_here(run, true);
+  return measured_run_here(run, true, peak_memory_bytes);
 }
 
 int serve_launch_runs() {
   for (;;) {
     const nlohmann::json message = nlohmann::json::parse(broadcast_message(std::string()));
     if (message.contains("end")) return message["end"].get<int>();
-    run_here(run_from_json(message), false);
+    measured_run_here(run_from_json(message), false, nullptr);
   }
 }
 

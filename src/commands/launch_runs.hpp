@@ -1,4 +1,4 @@
-// The runs of the commands that start runs (sweep, converge, validate) under an MPI launch,
+// The runs of the commands that start runs (sweep, converge, validate, bench) under an MPI launch,
 // `mpirun -np R granmps sweep ...` (issue #26; docs/method.md, Distributed runs). Process 0 drives
 // the command as it would without mpirun; each run it starts runs on all R processes of the
 // launch, one after another, in the processes themselves (run_case, distributed as `mpirun
@@ -38,8 +38,9 @@ bool launch_serves_runs();
 int launch_processes();
 
 // Process 0: runs the run on every process of the launch; returns its exit status (0 when it
-// completed), having reported a failure on stderr.
-int run_on_launch(const LaunchedRun& run);
+// completed), having reported a failure on stderr. peak_memory_bytes: the sum over the processes
+// of each one's peak resident memory during the run (NaN where Linux cannot reset the peak).
+int run_on_launch(const LaunchedRun& run, double* peak_memory_bytes = nullptr);
 // Every other process: serves process 0's runs until it ends the service; returns the status
 // process 0 ends it with. Between runs it waits without spinning.
 int serve_launch_runs();

@@ -175,11 +175,30 @@ def test_sweep_and_converge_under_mpirun_run_each_run_on_its_processes(tmp_path)
     assert (tmp_path / "converge" / "converge.csv").exists()
     # A command that would write the same files in every process is refused, and a failure of
     # process 0's command (an existing directory) ends the launch with its exit status.
-    refused = granmps(["bench", "--quick"], processes=2, check=False)
+    refused = subprocess.run([MPIEXEC, "--oversubscribe", "-np", "2", EXE, "render",
+                              str(tmp_path / "converge" / "level_0")], env=ENV,
+                             capture_output=True, text=True, timeout=600)
     assert refused.returncode == 1 and "run this command without mpirun" in refused.stderr
     again = granmps(["sweep"] + case + vary + ["--out", str(tmp_path / "launched")], processes=2,
                     check=False)
     assert again.returncode == 4 and "pass --force" in again.stderr
+
+
+def test_bench_under_mpirun_runs_each_record_on_its_processes(tmp_path):
+    # `mpirun -np 2 granmps bench`: every record's run takes both processes; the memory is the
+    # sum of their peaks.
+    out = tmp_path / "bench.json"
+    result = granmps(["bench", "--quick", "--only", "channel3d", "--repeat", "1", "--json",
+                      str(out)], processes=2)
+    assert "every run on the 2 MPI processes of this launch" in result.stdout
+    records = json.loads(out.read_text())["records"]
+    assert [r["case"] for r in records] == ["channel3d_N1e4"]
+    r = records[0]
+    assert r["processes"] == 2 and r["threads"] == 1
+    assert r["material_particle_steps_per_second"] > 0.0
+    # Two processes each hold the case, the libraries and their share: more than 20 MB, less
+    # than the 2 GB that a leak or a runaway would take.
+    assert 2e7 < r["peak_memory_bytes"] < 2e9, r["peak_memory_bytes"]
 
 
 def test_validate_under_mpirun_runs_each_case_on_its_processes(tmp_path):
