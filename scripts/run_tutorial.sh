@@ -14,7 +14,8 @@ for c in "${commands[@]}"; do
   }
 done
 for f in runs/tutorial_a5/summary.json runs/tutorial_a5/frames.pvd runs/tutorial_a5/plots/front_height.png \
-         runs/tutorial_sweep/sweep.csv runs/tutorial_sweep/sweep.png; do
+         runs/tutorial_sweep/sweep.csv runs/tutorial_sweep/sweep.png \
+         runs/tutorial_mpi_sweep/sweep.csv; do
   [ -s "$f" ] || { echo "tutorial: $f is missing" >&2; exit 1; }
 done
 ls runs/tutorial_a5/pictures/speed_*.png runs/tutorial_a5/pictures/regime_*.png >/dev/null
@@ -24,6 +25,8 @@ done
 for f in sections_u.png sections_tau.png lines_tau.png surface.png; do
   [ -s "runs/tutorial_a5/python_figures/$f" ] || { echo "tutorial: runs/tutorial_a5/python_figures/$f is missing" >&2; exit 1; }
 done
+grep -q '"processes": 2' runs/tutorial_mpi_sweep/column.aspect_ratio_1/summary.json ||
+  { echo "tutorial: the sweep under mpirun did not run on 2 processes" >&2; exit 1; }
 [ -s runs/tutorial_py/summary.json ] || { echo "tutorial: runs/tutorial_py/summary.json is missing" >&2; exit 1; }
 for d in tutorial_channel3d tutorial_cylinder; do
   [ -s "runs/$d/summary.json" ] || { echo "tutorial: runs/$d/summary.json is missing" >&2; exit 1; }
