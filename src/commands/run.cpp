@@ -480,9 +480,6 @@ class CaseRun {
       j["channel_width_m"] = bc_.settings.channel_width;
       j["channel_wall_friction"] = bc_.settings.channel_wall_friction;
     }
-    j["steps"] = st_.steps;
-    j["retried_steps"] = st_.retried_steps;
-    j["escaped_particles"] = st_.escaped;
     j["threads"] = threads_;  // of each process
     if (ranks_.distributed()) {
       j["processes"] = ranks_.size();
@@ -494,28 +491,10 @@ class CaseRun {
     }
     j["simulated_seconds"] = solver_.time();
     j["wall_seconds"] = wall;
-    j["loop_wall_seconds"] = loop_seconds;
     j["startup_seconds"] = startup_seconds_;
     j["final_checkpoint_seconds"] = final_checkpoint_seconds;
-    // The particles vary where the walls follow the material: counted step by step.
-    j["particle_steps_per_second"] = loop_seconds > 0 ? st_.work[0] / loop_seconds : 0.0;
-    add_work_summary(st_, j);
+    add_loop_summary(st_, loop_seconds, solver_.time(), static_cast<double>(fluid_), j);
     j["particle_field_bytes"] = ps_.field_bytes_per_particle();
-    // The work: the material's particles (walls and dummies are cost, not work).
-    j["material_particle_steps_per_second"] =
-        loop_seconds > 0 ? double(fluid_) * st_.steps / loop_seconds : 0.0;
-    j["wall_seconds_per_simulated_second"] =
-        solver_.time() > 0 ? loop_seconds / solver_.time() : 0.0;
-    j["ppe_iterations_per_step"] = st_.steps > 0 ? st_.ppe_iterations / st_.steps : 0.0;
-    j["viscosity_iterations_per_step"] = st_.steps > 0 ? st_.viscosity_iterations / st_.steps : 0.0;
-    // Steps that built their neighbour lists (numerics.neighbor_lists), on process 0.
-    j["neighbor_builds"] = st_.neighbor_builds;
-    nlohmann::json phases;
-    for (int ph = 0; ph < phase_count; ++ph)
-      phases[phase_names[ph]] = st_.phase_seconds[static_cast<std::size_t>(ph)];
-    phases["output"] = st_.phase_seconds[phase_count];
-    phases["step_backup"] = st_.phase_seconds[phase_count + 1];
-    j["phase_wall_seconds"] = phases;
     add_flow_summary(info_, D, fm_, st_.stop, j);
     j["frames"] = st_.frame;
     if (grid_) grid_->summarize(j);

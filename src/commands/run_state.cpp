@@ -76,6 +76,31 @@ void add_work_summary(const LoopState& st, nlohmann::json& j) {
   j["walls_time_share_estimate"] = loop > 0.0 ? wall_time / loop : 0.0;
 }
 
+void add_loop_summary(const LoopState& st, double loop_seconds, double simulated_seconds,
+                      double material_particles, nlohmann::json& j) {
+  j["steps"] = st.steps;
+  j["retried_steps"] = st.retried_steps;
+  j["escaped_particles"] = st.escaped;
+  j["loop_wall_seconds"] = loop_seconds;
+  // The particles vary where the walls follow the material: counted step by step.
+  j["particle_steps_per_second"] = loop_seconds > 0 ? st.work[0] / loop_seconds : 0.0;
+  add_work_summary(st, j);
+  j["material_particle_steps_per_second"] =
+      loop_seconds > 0 ? material_particles * st.steps / loop_seconds : 0.0;
+  j["wall_seconds_per_simulated_second"] =
+      simulated_seconds > 0 ? loop_seconds / simulated_seconds : 0.0;
+  j["ppe_iterations_per_step"] = st.steps > 0 ? st.ppe_iterations / st.steps : 0.0;
+  j["viscosity_iterations_per_step"] = st.steps > 0 ? st.viscosity_iterations / st.steps : 0.0;
+  // Steps that built their neighbour lists (numerics.neighbor_lists), on process 0.
+  j["neighbor_builds"] = st.neighbor_builds;
+  nlohmann::json phases;
+  for (int ph = 0; ph < phase_count; ++ph)
+    phases[phase_names[ph]] = st.phase_seconds[static_cast<std::size_t>(ph)];
+  phases["output"] = st.phase_seconds[phase_count];
+  phases["step_backup"] = st.phase_seconds[phase_count + 1];
+  j["phase_wall_seconds"] = phases;
+}
+
 std::vector<std::string> split_lines(const std::string& s) {
   std::vector<std::string> out;
   std::size_t begin = 0;

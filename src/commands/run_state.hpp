@@ -64,6 +64,14 @@ struct LoopState {
 // particle share for the state's backup; the other phases work on the material only).
 void add_work_summary(const LoopState& st, nlohmann::json& summary);
 
+// Adds to a summary the time loop's figures: its steps, retries and escaped particles, its wall
+// time (loop_seconds) by phase, the speed in particle-steps and material particle-steps per
+// second (material: the material particles, walls and dummies being cost, not work), the wall
+// time per simulated second, the solves' iterations a step, the steps that built their lists,
+// and add_work_summary's.
+void add_loop_summary(const LoopState& st, double loop_seconds, double simulated_seconds,
+                      double material_particles, nlohmann::json& summary);
+
 // The lines of a checkpoint's text block (the frames' files), and back.
 std::vector<std::string> split_lines(const std::string& s);
 std::string join_lines(const std::vector<std::string>& v);
