@@ -72,6 +72,18 @@ Collapse run_column(const std::string& file, const std::string& tag) {
   }
   EXPECT_EQ(fluid, r.summary.at("fluid_particles").get<int>());
   EXPECT_EQ(outside, 0);
+  // No impact event (docs/method.md, Known limits): no particle ever moves faster than twice the
+  // free-fall speed from the column's top, sqrt(2 g H0). Grains fall from H0 at most, and the
+  // collapse's fastest grains stay below that speed (0.74-1.22 times it in these two runs,
+  // shifted or not); an event, where the projection stops chains of particles at p = 0 in one
+  // step, threw particles out at 1.6-11 times it in some realisations of the 20-across channel
+  // columns before the column cases shifted their particles at p = 0.
+  const double free_fall = std::sqrt(2.0 * 9.81 * r.summary.at("H0_m").get<double>());
+  const auto& speed = r.series["max_speed_m_s"];
+  const double fastest = *std::max_element(speed.begin(), speed.end());
+  std::printf("  fastest particle %.2f m/s, %.2f times the free-fall speed from H0\n", fastest,
+              fastest / free_fall);
+  EXPECT_LT(fastest, 2.0 * free_fall);
   Collapse c;
   c.runout = r.summary.at("runout").get<double>();
   c.height_over_L0 = r.summary.at("final_height_over_L0").get<double>();

@@ -200,9 +200,14 @@ const CaseType& column_case() {
       .required = {},
       // The plain operators: the collapse's validation (the Lube band and the convergence of
       // docs/method.md, Validation cases) used them; the consistent ones of the incline run
-      // out 1.6 times Lube's law at 20 across (both plain operators add friction).
+      // out 1.6 times Lube's law at 20 across (both plain operators add friction). Shifting of
+      // the particles at p = 0 keeps a falling top from opening into chains whose landing
+      // throws particles out (docs/method.md, Known limits); shifting the whole flow would
+      // take the plain operators' friction away (a = 5 ran out 21% further).
       .defaults = {{"numerics.gradient", std::string("minimum")},
-                   {"numerics.divergence", std::string("plain")}},
+                   {"numerics.divergence", std::string("plain")},
+                   {"numerics.shifting", 0.05},
+                   {"numerics.shifted_particles", std::string("zero_pressure")}},
       .table_notes = {{"column",
                        "A granular column collapse, case.type = \"column\". Give exactly two of "
                        "`aspect_ratio`, `length` and `height`; L0 is rounded to whole "

@@ -10,6 +10,7 @@ namespace {
 enum class ViscosityChoice { automatic, implicit, explicit_ };
 enum class DivergenceForm { corrected, plain };
 enum class Escaped { fail, remove };
+enum class ShiftedParticles { interior, zero_pressure };
 enum class WallSitesChoice { near_material, all };
 enum class NeighborLists { kept, every_step };
 
@@ -115,8 +116,16 @@ std::vector<KeySpec> numerics_keys() {
                          "pairs closer than this collide", true));
   k.push_back(number_key(
       "numerics.shifting", "", 0.0, 0.0, 1.0,
-      "particle-shifting coefficient C (Xu et al. 2009): interior particles move by C u_max dt "
-      "sum (l0/r)^2 r_hat away from close neighbours; 0 turns it off"));
+      "particle-shifting coefficient C (Xu et al. 2009): the shifted particles move by C u_max dt "
+      "sum (l0/r)^2 r_hat away from close neighbours (tangentially next to the free surface); 0 "
+      "turns it off"));
+  k.push_back(choice_key<ShiftedParticles>(
+      "numerics.shifted_particles", "interior",
+      {{"interior", ShiftedParticles::interior},
+       {"zero_pressure", ShiftedParticles::zero_pressure}},
+      "which particles shifting moves: the interior ones (not on the free surface), or those at "
+      "p = 0 (the free surface, a free-falling top, spray), where no contact stress holds the "
+      "particles' arrangement"));
   k.push_back(number_key("numerics.restitution", "", 0.2, 0.0, 1.0, "restitution of collisions"));
   k.push_back(
       number_key("numerics.ppe_tolerance", "", 1.0e-6, 1e-14, 1e-2,
@@ -209,6 +218,8 @@ template <int D>
 void read_numerics(const CaseParams& p, double max_viscosity, SolverSettings<D>& s) {
   for (const auto& [key, field] : number_settings<D>) s.*field = p.number(key);
   s.remove_escaped = p.choice<Escaped>("numerics.escaped_particles") == Escaped::remove;
+  s.shift_zero_pressure =
+      p.choice<ShiftedParticles>("numerics.shifted_particles") == ShiftedParticles::zero_pressure;
   s.all_wall_sites = p.choice<WallSitesChoice>("numerics.wall_sites") == WallSitesChoice::all;
   s.keep_neighbor_lists = p.choice<NeighborLists>("numerics.neighbor_lists") == NeighborLists::kept;
   s.viscosity_scheme = viscosity_scheme(p, max_viscosity, s);

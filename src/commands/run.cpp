@@ -446,7 +446,8 @@ class CaseRun {
     if (!failure_.empty())
       throw StepFailure(failure_ + " (last good state in " + (dir_ / "failed_state.vtu").string() +
                         "; continue with granmps run --restart " + dir_.string() +
-                        " --set <smaller numerics.courant>)");
+                        " --set KEY=VALUE: a smaller numerics.courant, or what the failure "
+                        "names)");
     if (interrupted)
       throw RunInterrupted(
           fmt::format("stopped by {} at t = {} s; continue with granmps run --restart {}",

@@ -75,7 +75,8 @@ struct SolverSettings {
   bool collision = true;
   double collision_distance = 0.7;  // in l0
   double restitution = 0.2;
-  double shifting = 0.0;  // particle-shifting coefficient C (0: off)
+  double shifting = 0.0;             // particle-shifting coefficient C (0: off)
+  bool shift_zero_pressure = false;  // shift the particles at p = 0, not the interior ones
 
   double ppe_tolerance = 1e-6;  // residual over the norm of the PPE's source term
   int ppe_max_iterations = 2000;

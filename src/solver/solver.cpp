@@ -397,22 +397,28 @@ void Solver<D>::correct() {
 
 template <int D>
 void Solver<D>::shift() {
-  // Particle shifting (Xu, Stansby & Laurence 2009): interior particles move a little away from
-  // close neighbours, by C u_max dt sum (l0/r)^2 r_hat, capped at a tenth of a spacing. Long
-  // shear flows otherwise disorder and dilate the particles until the number density flags
-  // interior particles as free surface. Surface particles are not shifted.
+  // Particle shifting (Xu, Stansby & Laurence 2009): particles move a little away from close
+  // neighbours, by C u_max dt sum (l0/r)^2 r_hat, capped at a tenth of a spacing. Either the
+  // interior particles (not on the surface): long shear flows otherwise disorder and dilate the
+  // particles until the number density flags interior particles as free surface. Or the
+  // particles at p = 0, surface ones included: where no contact stress holds them (mu p = 0), a
+  // falling column opens into vertical chains, whose landing the projection stops in one step
+  // with an impact pressure that throws particles out (docs/method.md, Known limits); the
+  // pressurised flow is left as it is.
   const Neighborhood<D> nb{neighbors_, ps_.position()};
   const auto& kind = ps_.kind();
   const auto& surface = ps_.integer("free_surface");
+  const auto& p = ps_.pressure();
   auto& x = ps_.position();
   const std::size_t n = ps_.size();
   const double l0 = s_.spacing, scale = s_.shifting * max_fluid_speed() * dt_;
+  const bool zero_pressure = s_.shift_zero_pressure;
   scratch_.assign(n, Vec<D>::zero());
 #pragma omp parallel for schedule(static)
   for (std::size_t i = 0; i < n; ++i) {
-    if (!is_fluid(kind[i]) || surface[i]) continue;
+    if (!is_fluid(kind[i]) || (zero_pressure ? p[i] > 0.0 : surface[i] != 0)) continue;
     Vec<D> d = Vec<D>::zero(), towards = Vec<D>::zero();
-    bool near_surface = false;
+    bool near_surface = surface[i] != 0;
     nb.for_each(i, k_density_.re, all_neighbors,
                 [&](std::size_t j, const Vec<D>& rij, double r2, double w) {
                   d -= (l0 * l0 / (r2 * std::sqrt(r2))) * rij;
@@ -541,10 +547,14 @@ void Solver<D>::check_state() const {
     if (!s_.domain.contains(x[i])) first_out = std::min(first_out, i);
     umax = std::max(umax, norm(u[i]));
   }
+  // Spray thrown over a wall leaves too, where no smaller step helps: the message names the
+  // keys that let a run go on.
   if (first_out < n)
-    throw StepFailure(
-        fmt::format("particle {} left the domain at {} at t = {:.6g} s (speed {:.3g} m/s)",
-                    id[first_out], where(x[first_out]), time_, norm(u[first_out])));
+    throw StepFailure(fmt::format(
+        "particle {} left the domain at {} at t = {:.6g} s (speed {:.3g} m/s), over or through "
+        "a wall; numerics.escaped_particles = \"remove\" removes and counts such particles, a "
+        "taller tank.height keeps spray in",
+        id[first_out], where(x[first_out]), time_, norm(u[first_out])));
   // A particle that crossed more than courant_limit spacings in the step: the step was too long
   // for the flow it produced.
   std::size_t fastest = n;
