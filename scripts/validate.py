@@ -310,17 +310,30 @@ for mu_w in (0.1, 0.3):
                  abs(accel / exact - 1) <= 0.03))
 
 # The 3D channel (docs/method.md, Channels) against the 2D model of its side walls at the same W,
-# mu_w and spacing: the runout within 10% (issue #24). The 3D cases are coarse already; --quick
-# runs a = 1.25 only.
+# mu_w and spacing: the runout within 10% (issue #24). The 3D cases are coarse already (10
+# across L0), where one run's runout is a realisation that moves by 3-9% with a start 1e-5 l0
+# away (Known limits): each side is the mean of three starts so moved. --quick runs a = 1.25 only.
+SEEDS = (1, 2, 3)
+
+
+def mean_runout(case, name, *sets):
+    runouts = []
+    for seed in SEEDS:
+        s, _ = run(case, f"{name}_seed{seed}", f"numerics.jitter_seed={seed}",
+                   "numerics.position_jitter=1e-5", *sets, coarsen=False)
+        runouts.append(s["runout"])
+    return sum(runouts) / len(runouts), s["spacing_m"]
+
+
 for a, case, sets in ((1.25, "channel3d_a1.25", ()),
                       (5.0, "channel3d_a5", ("channel.width=0.05",))):
     if QUICK and a > 2:
         continue
-    s3, _ = run(case + ".toml", case, coarsen=False)
-    s2, _ = run(f"channel_a{a:g}.toml", f"channel2d_a{a:g}_at_{case}", f"numerics.spacing={s3['spacing_m']!r}", *sets,
-                coarsen=False)
-    rows.append((f"3D channel a = {a}: runout / 2D side-wall model", s3["runout"] / s2["runout"], 1.0, "10%",
-                 abs(s3["runout"] / s2["runout"] - 1) <= 0.10))
+    r3, spacing = mean_runout(case + ".toml", case)
+    r2, _ = mean_runout(f"channel_a{a:g}.toml", f"channel2d_a{a:g}_at_{case}",
+                        f"numerics.spacing={spacing!r}", *sets)
+    rows.append((f"3D channel a = {a}: runout / 2D side-wall model ({len(SEEDS)} starts each)",
+                 r3 / r2, 1.0, "10%", abs(r3 / r2 - 1) <= 0.10))
 
 # The axisymmetric collapse (docs/method.md, Validation cases) against Lube et al. (2004): the runout
 # within 25% and the exponent over a = 2..5 in [0.35, 0.65] (issue #24). The cases are coarse
