@@ -74,7 +74,7 @@ Collapse run_column(const std::string& file, const std::string& tag) {
   EXPECT_EQ(outside, 0);
   // No impact event (docs/method.md, Known limits): no particle ever moves faster than twice the
   // free-fall speed from the column's top, sqrt(2 g H0). Grains fall from H0 at most, and the
-  // collapse's fastest grains stay below that speed (0.74-1.22 times it in these two runs,
+  // collapse's fastest grains move at about that speed (0.69-1.22 times it in these two runs,
   // shifted or not); an event, where the projection stops chains of particles at p = 0 in one
   // step, threw particles out at 1.6-11 times it in some realisations of the 20-across channel
   // columns before the column cases shifted their particles at p = 0.
