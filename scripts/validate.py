@@ -312,7 +312,8 @@ for mu_w in (0.1, 0.3):
 # The 3D channel (docs/method.md, Channels) against the 2D model of its side walls at the same W,
 # mu_w and spacing: the runout within 10% (issue #24). The 3D cases are coarse already (10
 # across L0), where one run's runout is a realisation that moves by 3-9% with a start 1e-5 l0
-# away (Known limits): each side is the mean of three starts so moved. --quick runs a = 1.25 only.
+# away (docs/method.md, Channels): each side is the mean of three starts so moved. --quick runs
+# a = 1.25 only.
 SEEDS = (1, 2, 3)
 
 
